@@ -1,0 +1,37 @@
+"""Robot models and the math on them: DH tables as data, kinematics, symbolic derivations, dynamics.
+
+Nothing here imports the UI; sympy and trimesh are imported only by the functions that need them.
+
+>>> import robots
+>>> arm = robots.load("ur5")
+>>> arm.n, robots.fk(arm, arm.home).shape, robots.jacobian(arm, arm.home).shape
+(6, (7, 4, 4), (6, 6))
+"""
+
+from .expr import FormulaError, parse
+from .kinematics import Kinematics, fk, jacobian, kinematics, kinematics_batch, manipulability
+from .model import DHRow, LinkInertia, Robot, SingularityFactor, Visual
+from .registry import RobotFileError, load, load_file, names
+from .singularity import SingularityReading, singularities
+
+__all__ = [
+    "DHRow",
+    "FormulaError",
+    "Kinematics",
+    "LinkInertia",
+    "Robot",
+    "RobotFileError",
+    "SingularityFactor",
+    "SingularityReading",
+    "Visual",
+    "fk",
+    "jacobian",
+    "kinematics",
+    "kinematics_batch",
+    "load",
+    "load_file",
+    "manipulability",
+    "names",
+    "parse",
+    "singularities",
+]
