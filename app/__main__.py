@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import ipaddress
+import logging
+import signal
 import sys
+import threading
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -15,10 +19,47 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    print("the server is not built yet", file=sys.stderr)
-    return 2
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    from .server import PortInUse, start  # noqa: PLC0415  (viser is heavy: after --help)
+
+    if not _is_loopback(args.host):
+        print(f"warning: binding {args.host}: the app is reachable from other machines on the network",
+              file=sys.stderr, flush=True)
+    try:
+        app = start(args.host, args.port, args.robot, presenter=args.presenter)
+    except PortInUse as exc:
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        return 1
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    host = "127.0.0.1" if args.host in ("0.0.0.0", "") else args.host
+    print(f"DH classroom running: http://{host}:{app.server.get_port()}/  (Ctrl-C stops)", flush=True)
+    if app.token is not None:
+        print(f"presenter token: {app.token}", flush=True)
+
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        while not stop.wait(0.5):
+            pass
+    except KeyboardInterrupt:
+        pass
+    print("stopping…", flush=True)
+    app.executor.shutdown(wait=False, cancel_futures=True)
+    app.server.stop()
+    return 0
 
 
 if __name__ == "__main__":

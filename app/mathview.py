@@ -1,0 +1,141 @@
+"""MathML strings for the panels: numeric matrices (cheap, per update) and symbolic ones (cached).
+
+viser's markdown renders no LaTeX, but Chromium renders MathML natively, so every matrix is sent
+as ``<math display="block">`` through ``gui.add_html``.  The formatting lives in
+``robots.printing`` (shared with the lessons); this module only adds the app's caching and a
+fast numeric path: a slider update re-renders a matrix only when its rounded text changes.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from functools import lru_cache
+
+import numpy as np
+
+import robots
+
+__all__ = [
+    "det_unit",
+    "dh_table_html",
+    "matrix_html",
+    "numeric_matrix",
+    "symbolic_frames_html",
+    "symbolic_det_html",
+    "wrap",
+]
+
+_STYLE = "font-size: 0.82em; overflow-x: auto; max-width: 100%;"
+
+
+def wrap(title: str, body: str) -> str:
+    """A small titled block for ``gui.add_html`` (the title is plain text, escaped)."""
+    head = f"<div style='font-weight:600;margin:4px 0 2px 0'>{html.escape(title)}</div>" if title else ""
+    return f"<div style='{_STYLE}'>{head}{body}</div>"
+
+
+def _fmt(x: float, digits: int) -> str:
+    if abs(x) < 0.5 * 10.0 ** (-digits):
+        x = 0.0
+    s = f"{x:.{digits}f}"
+    return s.replace("-", "&#x2212;")
+
+
+def numeric_matrix(M: np.ndarray, digits: int = 3) -> str:
+    """MathML ``<math>`` of a numeric matrix (rounded to ``digits`` decimals), bracketed.
+
+    Written out here (not through sympy): it runs in slider callbacks.  ~20 us for a 4x4.
+    """
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    rows = "".join(
+        "<mtr>" + "".join(f"<mtd><mn>{_fmt(float(x), digits)}</mn></mtd>" for x in row) + "</mtr>" for row in M
+    )
+    return (
+        "<math display='block'><mrow><mo>[</mo><mtable columnalign='right' columnspacing='0.6em'>"
+        f"{rows}</mtable><mo>]</mo></mrow></math>"
+    )
+
+
+def matrix_html(title: str, M: np.ndarray, digits: int = 3) -> str:
+    return wrap(title, numeric_matrix(M, digits))
+
+
+def det_unit(arm: robots.Robot) -> str:
+    """Unit of det J on the task rows: m^k for k linear-velocity rows (all joints revolute)."""
+    if any(t != "R" for t in arm.joint_types):
+        return ""
+    k = sum(1 for r in arm.task_rows if r.startswith("v"))
+    return {0: "", 1: "m", 2: "m²", 3: "m³"}.get(k, f"m^{k}")
+
+
+# --------------------------------------------------------------------------- symbolic (cached)
+def _printing():
+    from robots import printing  # noqa: PLC0415  (sympy: imported on demand)
+
+    return printing
+
+
+@lru_cache(maxsize=None)
+def dh_table_html(arm: robots.Robot, symbolic: bool = True) -> str:
+    """The DH table as MathML (symbolic: parameter names; numeric: default values)."""
+    try:
+        return _printing().dh_table_mathml(arm, symbolic=symbolic)
+    except ImportError:
+        return _dh_table_fallback(arm)
+
+
+def _dh_table_fallback(arm: robots.Robot) -> str:
+    head = "".join(f"<mtd><mi>{h}</mi></mtd>" for h in ("i", "θ", "d", "a", "α"))
+    rows = []
+    for i, row in enumerate(arm.dh, start=1):
+        cells = [str(i)] + [html.escape(row.source.get(k, "")) for k in ("theta", "d", "a", "alpha")]
+        rows.append("<mtr>" + "".join(f"<mtd><mtext>{c}</mtext></mtd>" for c in cells) + "</mtr>")
+    return f"<math display='block'><mtable><mtr>{head}</mtr>{''.join(rows)}</mtable></math>"
+
+
+def _sym_mathml(expr) -> str:
+    try:
+        return _printing().mathml(expr)
+    except ImportError:
+        import sympy as sp  # noqa: PLC0415
+
+        return f"<math display='block'>{sp.mathml(expr, printer='presentation')}</math>"
+
+
+@lru_cache(maxsize=None)
+def symbolic_frames_html(arm: robots.Robot) -> tuple[tuple[str, ...], str, str]:
+    """(A_1..A_N, T_0^N, J) as MathML blocks; slow for the UR5 (seconds): run in the background."""
+    from robots import symbolic  # noqa: PLC0415
+
+    A = tuple(_sym_mathml(M) for M in symbolic.dh_matrices(arm))
+    T = _sym_mathml(symbolic.frames(arm)[-1])
+    J = _sym_mathml(symbolic.jacobian(arm))
+    return A, T, J
+
+
+@lru_cache(maxsize=None)
+def symbolic_det_html(arm: robots.Robot) -> tuple[str, bool]:
+    """(det J as MathML, exact): factored ``robots.symbolic.det_jacobian`` when it exists (exact), else
+    the product of the robot file's factors (det J up to a constant factor)."""
+    from robots import symbolic  # noqa: PLC0415
+
+    fn = getattr(symbolic, "det_jacobian", None)
+    if fn is not None:
+        return _sym_mathml(fn(arm)), True
+    # Fallback: the product of the declared factors (checked against det J by tests/test_symbolic.py).
+    import sympy as sp  # noqa: PLC0415
+
+    syms = dict(symbolic.parameter_symbols(arm))
+    syms.update({f"q{k + 1}": s for k, s in enumerate(symbolic.joint_symbols(arm))})
+    expr = sp.Integer(1)
+    for f in arm.singularities:
+        expr *= robots.parse(f.factor, set(syms)).to_sympy(syms)
+    return _sym_mathml(expr), False
+
+
+def fmt_value(x: float, unit: str = "") -> str:
+    """3 significant digits, with a unit."""
+    if not math.isfinite(x):
+        return "—"
+    return f"{x:.3g}" + (f" {unit}" if unit else "")

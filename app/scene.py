@@ -1,0 +1,284 @@
+"""The 3D scene of one robot in one browser tab, built once; afterwards only poses and flags change.
+
+Scene tree (slash paths; a child's pose is relative to its parent):
+
+    /robots/<name>                      root, at the world origin = DH frame 0
+    /robots/<name>/frame<i>             one node per DH frame i = 0..N, pose T_0_i (set per update)
+        .../axes                        x red, y green, z blue (the DH frame overlay)
+        .../label                       "{i}"
+        .../mesh/<part>                 real meshes (UR5) or primitives (joint cylinder, links)
+        .../zaxis                       a long line along z_i (shown to explain a singularity)
+        .../dh_d, dh_d_label            d_{i+1} along z_i      (the "DH parameters of row i+1" overlay)
+        .../dh_a, dh_a_label            a_i along x_i          (same overlay, row i)
+    /robots/<name>/ik_target            transform control for the end-effector drag
+
+A pose update therefore sets N frame poses (frame 0 never moves) and, when asked, the target.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+import robots
+
+__all__ = ["RobotScene", "build_robot_scene", "quat_wxyz", "reach"]
+
+log = logging.getLogger(__name__)
+
+LINK_COLOR = (150, 170, 190)
+JOINT_COLOR = (70, 110, 160)
+D_COLOR = (230, 140, 20)
+A_COLOR = (170, 60, 200)
+AXIS_LINE_COLOR = (0, 90, 255)
+
+
+def quat_wxyz(R) -> tuple[float, float, float, float]:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (3x3, nested or array); Shepperd's method."""
+    r00, r01, r02 = R[0][0], R[0][1], R[0][2]
+    r10, r11, r12 = R[1][0], R[1][1], R[1][2]
+    r20, r21, r22 = R[2][0], R[2][1], R[2][2]
+    tr = r00 + r11 + r22
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        return (0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s)
+    if r00 > r11 and r00 > r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        return ((r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s)
+    if r11 > r22:
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        return ((r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s)
+    s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+    return ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
+
+
+@lru_cache(maxsize=None)
+def reach(arm: robots.Robot) -> float:
+    """A length scale of the arm (m): the sum of |a| and |d| plus prismatic strokes, at least 0.2."""
+    total = 0.0
+    for row in arm.dh:
+        total += abs(row.a) + abs(row.d)
+        if row.joint == "P" and row.limits:
+            total += max(abs(row.limits[0]), abs(row.limits[1]))
+    return max(total, 0.2)
+
+
+@lru_cache(maxsize=None)
+def _mesh_parts(arm: robots.Robot):
+    """The arm's URDF meshes, or () when it has none (primitives are drawn instead)."""
+    if arm.visual.urdf is None:
+        return ()
+    try:
+        from robots import urdf  # noqa: PLC0415  (trimesh/yourdfpy: heavy, on demand)
+
+        return tuple(urdf.visual_meshes(arm))
+    except Exception:  # noqa: BLE001 - a broken mesh file must not stop the app: draw primitives
+        log.exception("%s: could not load the URDF meshes; drawing primitives", arm.name)
+        return ()
+
+
+def _segment_pose(p0: np.ndarray, p1: np.ndarray) -> tuple[np.ndarray, tuple[float, ...], float]:
+    """Midpoint, orientation (z -> p1 - p0) and length of a cylinder from p0 to p1."""
+    v = p1 - p0
+    length = float(np.linalg.norm(v))
+    if length < 1e-12:
+        return p0, (1.0, 0.0, 0.0, 0.0), 0.0
+    z = v / length
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return (p0 + p1) / 2.0, quat_wxyz(np.column_stack([x, y, z])), length
+
+
+@dataclass
+class RobotScene:
+    """Handles of one robot's scene tree in one tab (see the module docstring)."""
+
+    arm: robots.Robot
+    root: object
+    frames: list
+    """N + 1 frame nodes (index = DH frame)."""
+    axes: list
+    labels: list
+    parts: list[list]
+    """Per frame: the mesh/primitive handles attached to it."""
+    base_colors: dict[int, tuple[int, int, int]]
+    """id(handle) -> its own colour (restored by clear_highlight)."""
+    z_lines: list
+    """Per frame 0..N-1: a long line along z_i, hidden unless a singularity is explained."""
+    dh_overlays: list[list]
+    """Per DH row i = 1..N (index i - 1): [d segment, d label, a segment, a label]."""
+    target: object
+    """Transform control at the tool frame."""
+    uses_meshes: bool
+    highlighted: set[int] = field(default_factory=set)
+    frame_visible: bool = True
+    label_visible: bool = True
+    mesh_visible: bool = True
+
+    def set_frames(self, T: np.ndarray) -> None:
+        """Pose the N moving frame nodes: T is (N + 1, 4, 4) from robots.fk (caller batches)."""
+        frames = self.frames
+        for i in range(1, len(frames)):
+            Ti = T[i]
+            h = frames[i]
+            h.wxyz = quat_wxyz(Ti)
+            h.position = (Ti[0][3], Ti[1][3], Ti[2][3])
+
+    def set_target(self, T_tool: np.ndarray) -> None:
+        self.target.position = (T_tool[0][3], T_tool[1][3], T_tool[2][3])
+        self.target.wxyz = quat_wxyz(T_tool)
+
+    def set_overlays(self, *, frames: bool | None = None, labels: bool | None = None,
+                     meshes: bool | None = None, dh_row: int | None | bool = False) -> None:
+        """Toggle groups of nodes; ``dh_row`` = 1..N shows that row's d/a segments, None hides them
+        (False: leave as is)."""
+        if frames is not None:
+            self.frame_visible = frames
+            for h in self.axes:
+                h.visible = frames
+        if labels is not None:
+            self.label_visible = labels
+            for h in self.labels:
+                h.visible = labels
+        if meshes is not None:
+            self.mesh_visible = meshes
+            for group in self.parts:
+                for h in group:
+                    h.visible = meshes
+        if dh_row is not False:
+            for i, group in enumerate(self.dh_overlays, start=1):
+                for h in group:
+                    h.visible = dh_row == i
+
+    def highlight(self, links, color: tuple[int, int, int]) -> None:
+        """Colour the bodies attached to the given DH frames (1..N; 0 is the base)."""
+        for i in links:
+            if not 0 <= i < len(self.parts):
+                raise ValueError(f"{self.arm.name}: no link {i} (0..{len(self.parts) - 1})")
+            for h in self.parts[i]:
+                h.color = color
+            self.highlighted.add(i)
+
+    def show_z_lines(self, indices) -> None:
+        wanted = set(indices)
+        for j, h in enumerate(self.z_lines):
+            h.visible = j in wanted
+
+    def clear_highlight(self) -> None:
+        for i in self.highlighted:
+            for h in self.parts[i]:
+                h.color = self.base_colors[id(h)]
+        self.highlighted.clear()
+        for h in self.z_lines:
+            h.visible = False
+
+
+def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
+    """Add the whole tree for ``arm`` under ``prefix`` to a viser scene (client.scene), once."""
+    T0 = robots.fk(arm, arm.home)
+    L = reach(arm)
+    axes_length = 0.09 * L
+    axes_radius = axes_length / 22.0
+    r = arm.visual.link_radius if arm.visual.urdf is None else 0.03
+    root = scene.add_frame(prefix, show_axes=False)
+    frames, axes, labels, parts, z_lines = [], [], [], [], []
+    base_colors: dict[int, tuple[int, int, int]] = {}
+    N = len(arm.dh)
+    for i in range(N + 1):
+        Ti = T0[i]
+        f = scene.add_frame(f"{prefix}/frame{i}", show_axes=False, wxyz=quat_wxyz(Ti), position=Ti[:3, 3])
+        frames.append(f)
+        axes.append(scene.add_frame(f"{prefix}/frame{i}/axes", axes_length=axes_length, axes_radius=axes_radius,
+                                    origin_radius=axes_radius * 1.6))
+        labels.append(scene.add_label(f"{prefix}/frame{i}/label", "{" + str(i) + "}",
+                                      position=(axes_length * 0.15, axes_length * 0.15, axes_length * 0.3),
+                                      anchor="bottom-left", font_screen_scale=0.9))
+        parts.append([])
+        if i < N:
+            z_lines.append(scene.add_line_segments(
+                f"{prefix}/frame{i}/zaxis", np.array([[[0.0, 0.0, -1.5 * L], [0.0, 0.0, 1.5 * L]]]),
+                AXIS_LINE_COLOR, thickness=3.0, thickness_units="screen", visible=False))
+
+    mesh_parts = _mesh_parts(arm)
+    if mesh_parts:
+        for p in mesh_parts:
+            color = tuple((p.color or (180, 180, 180, 255))[:3])
+            # The file's greys are very dark under viser's lights: lift them a little.
+            color = tuple(int(min(255, 60 + 0.9 * c)) for c in color)
+            h = scene.add_mesh_simple(
+                f"{prefix}/frame{p.frame_index}/mesh/{_safe(p.name)}", np.asarray(p.mesh.vertices, dtype=np.float32),
+                np.asarray(p.mesh.faces, dtype=np.uint32), color=color, wxyz=quat_wxyz(p.T_frame_mesh),
+                position=p.T_frame_mesh[:3, 3])
+            parts[p.frame_index].append(h)
+            base_colors[id(h)] = color
+    else:
+        _add_primitives(scene, arm, prefix, r, parts, base_colors)
+
+    dh_overlays = []
+    for i, row in enumerate(arm.dh, start=1):
+        d_text = f"d{i} = {row.d:.4g} m" + (f" + q{_joint_number(arm, i)}" if row.joint == "P" else "")
+        seg_d = scene.add_line_segments(f"{prefix}/frame{i - 1}/dh_d", np.array([[[0, 0, 0], [0, 0, row.d]]], dtype=float),
+                                        D_COLOR, thickness=5.0, thickness_units="screen", visible=False)
+        lab_d = scene.add_label(f"{prefix}/frame{i - 1}/dh_d_label", d_text, position=(0.0, 0.0, row.d / 2.0),
+                                anchor="center-left", visible=False)
+        seg_a = scene.add_line_segments(f"{prefix}/frame{i}/dh_a", np.array([[[-row.a, 0, 0], [0, 0, 0]]], dtype=float),
+                                        A_COLOR, thickness=5.0, thickness_units="screen", visible=False)
+        lab_a = scene.add_label(f"{prefix}/frame{i}/dh_a_label", f"a{i} = {row.a:.4g} m", position=(-row.a / 2.0, 0.0, 0.0),
+                                anchor="top-center", visible=False)
+        dh_overlays.append([seg_d, lab_d, seg_a, lab_a])
+
+    target = scene.add_transform_controls(f"{prefix}/ik_target", scale=0.22 * L, depth_test=False,
+                                          wxyz=quat_wxyz(T0[-1]), position=T0[-1][:3, 3], visible=False)
+    return RobotScene(arm, root, frames, axes, labels, parts, base_colors, z_lines, dh_overlays, target,
+                      uses_meshes=bool(mesh_parts))
+
+
+def _joint_number(arm: robots.Robot, row_index: int) -> int:
+    return arm.joint_rows.index(row_index - 1) + 1
+
+
+def _safe(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in name)
+
+
+def _add_primitives(scene, arm, prefix, r, parts, base_colors) -> None:
+    """Joint cylinders along z_{i-1} (on frame i-1) and links from o_{i-1} to o_i (on frame i)."""
+    for i, row in enumerate(arm.dh, start=1):
+        # Joint i: a cylinder along z_{i-1} at o_{i-1}, or a rail for a prismatic joint.
+        if row.joint == "R":
+            h = scene.add_cylinder(f"{prefix}/frame{i - 1}/mesh/joint{i}", radius=1.5 * r, height=4.0 * r,
+                                   color=JOINT_COLOR)
+            parts[i - 1].append(h)
+            base_colors[id(h)] = JOINT_COLOR
+        elif row.joint == "P":
+            top = row.d + (row.limits[1] if row.limits else 0.0)
+            h = scene.add_cylinder(f"{prefix}/frame{i - 1}/mesh/rail{i}", radius=0.6 * r, height=max(abs(top), 1e-3),
+                                   color=JOINT_COLOR, position=(0.0, 0.0, top / 2.0), opacity=0.6)
+            parts[i - 1].append(h)
+            base_colors[id(h)] = JOINT_COLOR
+        # Link i, in frame-i coordinates (constant for revolute and fixed rows):
+        # o_{i-1} = Rx(-alpha) (-a, 0, -d),  the foot of the common normal = (-a, 0, 0).
+        ca, sa = math.cos(row.alpha), math.sin(row.alpha)
+        o_prev = np.array([-row.a, -row.d * sa, -row.d * ca])
+        foot = np.array([-row.a, 0.0, 0.0])
+        origin = np.zeros(3)
+        segments = [(foot, origin)] if row.joint == "P" else [(o_prev, foot), (foot, origin)]
+        for k, (p0, p1) in enumerate(segments):
+            mid, wxyz, length = _segment_pose(p0, p1)
+            if length < 1e-6:
+                continue
+            h = scene.add_cylinder(f"{prefix}/frame{i}/mesh/link{i}_{k}", radius=r, height=length, color=LINK_COLOR,
+                                   wxyz=wxyz, position=mid)
+            parts[i].append(h)
+            base_colors[id(h)] = LINK_COLOR
+    # The tool: a small sphere at the last frame.
+    N = len(arm.dh)
+    h = scene.add_icosphere(f"{prefix}/frame{N}/mesh/tool", radius=1.2 * r, color=(220, 80, 60))
+    parts[N].append(h)
+    base_colors[id(h)] = (220, 80, 60)

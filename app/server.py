@@ -1,0 +1,226 @@
+"""Start the server, one :class:`~app.session.Session` per browser tab, and presenter coordination.
+
+Presenter mode (``--presenter``): the terminal prints ``presenter token: XXXX``.  The tab that
+types it into "Presenter token" drives; every other tab follows the presenter's robot and pose
+live, with its joint controls disabled.  A wrong token changes nothing.  A later tab that types
+the right token takes over (the instructor may reload the page).
+"""
+
+from __future__ import annotations
+
+import hmac
+import importlib
+import importlib.util
+import logging
+import secrets
+import socket
+import threading
+import traceback
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+import robots
+
+from .session import Session
+
+if TYPE_CHECKING:  # pragma: no cover
+    import viser
+
+__all__ = ["App", "PortInUse", "check_port", "start"]
+
+log = logging.getLogger("app")
+
+EXTRA_VIEWS = ("app.lesson_view", "app.dynamics_view")
+"""Modules that, when present, define ``build(session)``; called once per new tab."""
+
+
+class PortInUse(RuntimeError):
+    """The requested TCP port is taken."""
+
+
+@dataclass(eq=False)
+class App:
+    """The server-wide part: the sessions, the worker pool and the presenter state."""
+
+    server: "viser.ViserServer"
+    initial_robot: str
+    token: str | None = None
+    """The presenter token (None: presenter mode off)."""
+    executor: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(max_workers=2,
+                                                                                    thread_name_prefix="app-bg"))
+    sessions: dict[int, Session] = field(default_factory=dict)
+    presenter: Session | None = None
+    shared_robot: str = ""
+    shared_q: np.ndarray | None = None
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    @property
+    def presenter_mode(self) -> bool:
+        return self.token is not None
+
+    def attach(self) -> None:
+        self.shared_robot = self.initial_robot
+        self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(self._on_disconnect)
+
+    # ------------------------------------------------------------------ sessions
+    def _on_connect(self, client: "viser.ClientHandle") -> None:
+        from . import panels  # noqa: PLC0415
+
+        session = Session(self, client)
+        try:
+            with session.lock:
+                with self.lock:
+                    self.sessions[client.client_id] = session
+                    session.follower = self.presenter_mode
+                    robot, q = self.shared_robot, self.shared_q
+                session.shared = panels.build_shared_panels(session, presenter_mode=self.presenter_mode)
+                session.set_robot(robot if self.presenter_mode else self.initial_robot)
+                if self.presenter_mode and q is not None and len(q) == session.robot.n:
+                    session.set_pose(q)
+                _set_camera(client, session.robot)
+                if self.presenter_mode:
+                    session.status("Following the presenter. Enter the presenter token to drive.")
+        except Exception as exc:  # noqa: BLE001
+            session._report(exc, "building the tab")
+            return
+        for name in EXTRA_VIEWS:
+            _build_extra(session, name)
+
+    def _on_disconnect(self, client: "viser.ClientHandle") -> None:
+        with self.lock:
+            session = self.sessions.pop(client.client_id, None)
+            if session is self.presenter:
+                self.presenter = None
+        if session is not None:
+            session.close()
+
+    # ------------------------------------------------------------------ presenter
+    def try_presenter(self, session: Session, text: str) -> None:
+        """Called when a tab edits "Presenter token"."""
+        if not self.presenter_mode or not text:
+            return
+        if not hmac.compare_digest(text.strip().encode(), self.token.encode()):  # type: ignore[union-attr]
+            session.status("Wrong presenter token: nothing changed.")
+            return
+        with self.lock:
+            old = self.presenter
+            self.presenter = session
+            self.shared_robot = session.robot.name
+            self.shared_q = session.q
+        session.follower = False
+        with session.lock:
+            session._set_follower_controls()
+        session.status("You are the presenter: every other tab follows your robot and pose.")
+        if old is not None and old is not session:
+            old.follower = True
+            with old.lock:
+                old._set_follower_controls()
+            old.status("Another tab took over as presenter: following it.")
+        self._broadcast(session)
+
+    def pose_changed(self, session: Session, q: np.ndarray) -> None:
+        if self.presenter_mode and session is self.presenter:
+            with self.lock:
+                self.shared_q = q.copy()
+            self._broadcast(session)
+
+    def robot_changed(self, session: Session, name: str) -> None:
+        if self.presenter_mode and session is self.presenter:
+            with self.lock:
+                self.shared_robot = name
+                self.shared_q = session.q
+            self._broadcast(session)
+
+    def _broadcast(self, source: Session) -> None:
+        with self.lock:
+            followers = [s for s in self.sessions.values() if s is not source and s.follower and not s.closed]
+            robot, q = self.shared_robot, self.shared_q
+        for s in followers:
+            try:
+                if s.view is None:
+                    continue
+                if s.robot.name != robot:
+                    s.set_robot(robot)
+                if q is not None and len(q) == s.robot.n:
+                    s.set_pose(q)
+            except Exception as exc:  # noqa: BLE001
+                s._report(exc, "following the presenter")
+
+
+def _build_extra(session: Session, module_name: str) -> None:
+    """Call ``build(session)`` of an optional view module; a failure shows in its own tab."""
+    try:
+        if importlib.util.find_spec(module_name) is None:
+            return
+    except (ImportError, ValueError):
+        return
+    try:
+        module = importlib.import_module(module_name)
+        build = getattr(module, "build", None)
+        if build is None:
+            return
+        build(session)
+    except Exception as exc:  # noqa: BLE001
+        log.error("%s.build failed:\n%s", module_name, traceback.format_exc())
+        try:
+            tab = session.add_tab(module_name.rsplit(".", 1)[-1].replace("_view", "").title())
+            with tab:
+                session.gui.add_markdown(f"**This panel failed to load:** `{type(exc).__name__}: {exc}`  \n"
+                                         "The rest of the app works; the details are in the terminal.")
+        except Exception:  # noqa: BLE001
+            log.exception("could not show the error tab")
+
+
+def _set_camera(client, arm: robots.Robot) -> None:
+    from .scene import reach  # noqa: PLC0415
+
+    L = reach(arm)
+    try:
+        client.camera.position = (1.1 * L, -1.3 * L, 0.9 * L)
+        client.camera.look_at = (0.0, 0.0, 0.15 * L)
+        client.camera.up_direction = (0.0, 0.0, 1.0)
+    except Exception:  # noqa: BLE001 - cosmetic
+        log.debug("camera setup failed", exc_info=True)
+
+
+# ---------------------------------------------------------------------- start-up
+def check_port(host: str, port: int) -> None:
+    """Raise PortInUse when ``host:port`` cannot be bound (viser itself would silently take the next port)."""
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as exc:
+        raise PortInUse(f"cannot resolve host {host!r}: {exc.strerror}") from None
+    family, _, _, _, addr = infos[0]
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(addr)
+        except OSError:
+            raise PortInUse(f"port {port} on {host} is already in use (is the app already running? "
+                            f"try --port {port + 1})") from None
+
+
+def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, presenter: bool = False,
+          verbose: bool = False) -> App:
+    """Start the viser server and wire the sessions; returns the running App (``app.server.stop()``)."""
+    import viser  # noqa: PLC0415
+
+    if robot not in robots.names():
+        raise ValueError(f"unknown robot {robot!r}; choose one of: {', '.join(robots.names())}")
+    robots.load(robot)
+    check_port(host, port)
+    server = viser.ViserServer(host=host, port=port, verbose=verbose)
+    if port != 0 and server.get_port() != port:
+        server.stop()
+        raise PortInUse(f"port {port} on {host} is already in use (try --port {port + 1})")
+    server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+    server.scene.set_up_direction("+z")
+    server.scene.add_grid("/grid", width=4.0, height=4.0, cell_size=0.1, section_size=0.5, position=(0.0, 0.0, 0.0))
+    token = secrets.token_hex(3).upper() if presenter else None
+    app = App(server, robot, token)
+    app.attach()
+    return app

@@ -1,0 +1,597 @@
+"""One browser tab: its robot, pose, GUI and scene handles, and the API the other views use.
+
+Session API (for ``app/lesson_view.py`` and ``app/dynamics_view.py``, which define
+``build(session)`` and are called once per tab):
+
+``session.robot`` / ``session.q``
+    The current :class:`robots.Robot` and its joint values, ``(n,)`` float, radians / metres.
+``session.set_robot(name)``
+    Switch robot (the scene tree of each robot is built once per tab, then shown/hidden).
+``session.set_pose(q)``
+    Radians / metres; clipped to the joint limits; updates the sliders, the scene and the readouts.
+``session.set_overlays(frames=None, labels=None, meshes=None, dh_row=False)``
+    Show/hide the DH frame axes, the "{i}" labels, the meshes; ``dh_row=i`` (1..N) draws d_i and
+    a_i of row i, ``dh_row=None`` hides them.  Arguments left out keep their state.  The View tab's
+    checkboxes follow.
+``session.highlight_links(indices, color)`` / ``session.clear_highlight()``
+    Colour the bodies attached to DH frames ``indices`` (0 = base .. N); RGB 0-255.
+``session.status(text)``
+    The status line under the robot selector (plain text).
+``session.gui`` / ``session.scene`` / ``session.client``
+    The tab's own viser GUI, scene and client handle.
+``session.add_tab(title, icon=None)``
+    A new tab in the tab group, returned as a viser tab handle: ``with tab: session.gui.add_...``.
+``session.run_in_background(fn, *, on_done, timeout_s=60.0, progress_text=None, on_error=None)``
+    Run ``fn()`` on the app's thread pool; ``on_done(result)`` is called with the result (in the
+    worker thread, guarded: exceptions go to the status line and the terminal).  A tab that has
+    disconnected receives nothing.  Returns a ``concurrent.futures.Future``.
+``session.on_pose(fn)`` / ``session.on_robot(fn)``
+    Register ``fn(session)``, called after every pose / robot change (keep it cheap: it runs in the
+    slider callback; use ``run_in_background`` for heavy work).
+
+Threading: viser runs callbacks on a thread pool; every state change takes ``session.lock``
+(re-entrant), so the API above may be called from any thread.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import random
+import threading
+import time
+import traceback
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, Sequence
+
+import numpy as np
+
+import robots
+from robots.ik import solve_ik
+
+from . import mathview
+from .scene import RobotScene, build_robot_scene, quat_wxyz
+
+if TYPE_CHECKING:  # pragma: no cover
+    import viser
+
+    from .panels import RobotPanels, SharedPanels
+    from .server import App
+
+__all__ = ["Session", "singular_highlight", "format_readout"]
+
+log = logging.getLogger("app")
+
+HIGHLIGHT = (235, 40, 40)
+MATRIX_INTERVAL_S = 0.12
+"""The numeric matrices are re-rendered at most this often while a slider moves (plus once after)."""
+
+
+@dataclass
+class RobotView:
+    """Everything one robot has in one tab: its scene tree and its GUI widgets."""
+
+    arm: robots.Robot
+    scene: RobotScene
+    panels: "RobotPanels"
+    q: np.ndarray
+
+
+@dataclass(eq=False)
+class Session:
+    """Per-tab state: handles and the current robot/pose (see the module docstring for the API)."""
+
+    app: "App"
+    client: "viser.ClientHandle"
+    lock: threading.RLock = field(default_factory=threading.RLock)
+    views: dict[str, RobotView] = field(default_factory=dict)
+    view: RobotView | None = None
+    shared: "SharedPanels | None" = None
+    closed: bool = False
+    follower: bool = False
+    """In presenter mode: this tab follows the presenter (its controls are disabled)."""
+    _syncing: bool = False
+    _dragging: bool = False
+    _manual_highlight: dict[int, tuple[int, int, int]] = field(default_factory=dict)
+    _auto_highlight: tuple = ()
+    _last_readout: str = ""
+    _matrix_cache: dict[str, str] = field(default_factory=dict)
+    _last_matrix_time: float = 0.0
+    _matrix_timer: threading.Timer | None = None
+    _pose_callbacks: list[Callable] = field(default_factory=list)
+    _robot_callbacks: list[Callable] = field(default_factory=list)
+    _futures: set[Future] = field(default_factory=set)
+
+    # ------------------------------------------------------------------ handles
+    @property
+    def gui(self):
+        return self.client.gui
+
+    @property
+    def scene(self):
+        return self.client.scene
+
+    @property
+    def robot(self) -> robots.Robot:
+        assert self.view is not None, "session not built yet"
+        return self.view.arm
+
+    @property
+    def q(self) -> np.ndarray:
+        assert self.view is not None, "session not built yet"
+        return self.view.q.copy()
+
+    # ------------------------------------------------------------------ public API
+    def set_robot(self, name: str) -> None:
+        """Show robot ``name`` (one of robots.names()); its scene tree is built on first use."""
+        from . import panels  # noqa: PLC0415  (circular at import time)
+
+        arm = robots.load(name)
+        with self.lock:
+            if self.view is not None and self.view.arm is arm:
+                return
+            if name not in self.views:
+                prefix = f"/robots/{name}"
+                with self.client.atomic():
+                    rscene = build_robot_scene(self.scene, arm, prefix)
+                    view = RobotView(arm, rscene, None, np.array(arm.home, dtype=float))  # type: ignore[arg-type]
+                    view.panels = panels.build_robot_panels(self, view)
+                self.views[name] = view
+                rscene.target.on_update(self._guard(self._on_target_update))
+                rscene.target.on_drag_start(self._guard(self._on_drag_start))
+                rscene.target.on_drag_end(self._guard(self._on_drag_end))
+            new = self.views[name]
+            old = self.view
+            with self.client.atomic():
+                if old is not None:
+                    old.scene.root.visible = False
+                    old.scene.target.visible = False
+                    panels.show_robot_panels(old.panels, False)
+                self.view = new
+                new.scene.root.visible = True
+                panels.show_robot_panels(new.panels, True)
+                if self.shared is not None:
+                    self._syncing = True
+                    try:
+                        self.shared.robot.value = name
+                    finally:
+                        self._syncing = False
+                    self._apply_overlay_widgets()
+                self._matrix_cache.clear()
+                self._last_readout = ""
+                self._auto_highlight = ()
+                self._manual_highlight.clear()
+                new.scene.clear_highlight()
+                self._update(new.q, matrices=True)
+            self._set_follower_controls()
+        self._notify(self._robot_callbacks)
+        self.app.robot_changed(self, name)
+
+    def set_pose(self, q: Sequence[float], *, move_target: bool = True) -> None:
+        """Set the joints (radians / metres, clipped to limits); sliders, scene, readouts follow."""
+        with self.lock:
+            view = self._need_view()
+            q = np.clip(np.array([float(x) for x in q]), *_limits(view.arm))
+            if q.shape != (view.arm.n,):
+                raise ValueError(f"{view.arm.name}: expected {view.arm.n} joint values, got {q.shape}")
+            self._set_sliders(q)
+            self._update(q, move_target=move_target)
+
+    def set_overlays(self, *, frames: bool | None = None, labels: bool | None = None,
+                     meshes: bool | None = None, dh_row: int | None | bool = False) -> None:
+        with self.lock:
+            view = self._need_view()
+            if dh_row not in (False, None) and not 1 <= int(dh_row) <= len(view.arm.dh):
+                raise ValueError(f"{view.arm.name}: dh_row must be 1..{len(view.arm.dh)} or None")
+            view.scene.set_overlays(frames=frames, labels=labels, meshes=meshes, dh_row=dh_row)
+            self._apply_overlay_widgets()
+
+    def highlight_links(self, indices: Sequence[int], color: tuple[int, int, int] = HIGHLIGHT) -> None:
+        with self.lock:
+            view = self._need_view()
+            for i in indices:
+                if not 0 <= int(i) <= len(view.arm.dh):
+                    raise ValueError(f"{view.arm.name}: no link {i} (0..{len(view.arm.dh)})")
+                self._manual_highlight[int(i)] = tuple(int(c) for c in color)  # type: ignore[assignment]
+            self._repaint_highlight()
+
+    def clear_highlight(self) -> None:
+        with self.lock:
+            self._manual_highlight.clear()
+            self._repaint_highlight()
+
+    def status(self, text: str) -> None:
+        if self.shared is not None and not self.closed:
+            self.shared.status.content = _status_markdown(text)
+
+    def add_tab(self, title: str, icon: Any = None):
+        assert self.shared is not None
+        return self.shared.tabs.add_tab(title, icon)
+
+    def on_pose(self, fn: Callable[["Session"], None]) -> None:
+        self._pose_callbacks.append(fn)
+
+    def on_robot(self, fn: Callable[["Session"], None]) -> None:
+        self._robot_callbacks.append(fn)
+
+    def run_in_background(self, fn: Callable[[], Any], *, on_done: Callable[[Any], None],
+                          timeout_s: float = 60.0, progress_text: str | None = None,
+                          on_error: Callable[[BaseException], None] | None = None) -> Future:
+        """See the module docstring.  A timeout stops waiting (the thread itself cannot be killed)."""
+        if progress_text:
+            self.status(progress_text)
+        state = {"finished": False}
+        lock = threading.Lock()
+
+        def finish(deliver: Callable[[], None]) -> None:
+            with lock:
+                if state["finished"]:
+                    return
+                state["finished"] = True
+            if self.closed:
+                return
+            try:
+                deliver()
+            except Exception as exc:  # noqa: BLE001
+                self._report(exc, "background result")
+
+        def fail(exc: BaseException, what: str) -> None:
+            if on_error is not None:
+                on_error(exc)
+            else:
+                self.status(f"{what}: {exc}")
+
+        def done(fut: Future) -> None:
+            timer.cancel()
+            self._futures.discard(fut)
+            if fut.cancelled():
+                return
+            exc = fut.exception()
+            if exc is not None:
+                log.error("background task failed:\n%s", "".join(traceback.format_exception(exc)))
+                finish(lambda: fail(exc, "Failed"))
+            else:
+                result = fut.result()
+                finish(lambda: (on_done(result), self.status("Ready.") if progress_text else None))
+
+        timer = threading.Timer(timeout_s, lambda: finish(
+            lambda: fail(TimeoutError(f"gave up after {timeout_s:g} s"), "Timed out")))
+        timer.daemon = True
+        fut = self.app.executor.submit(self._if_open(fn))
+        self._futures.add(fut)
+        timer.start()
+        fut.add_done_callback(done)
+        return fut
+
+    # ------------------------------------------------------------------ internals
+    def close(self) -> None:
+        """The tab went away: drop pending work and stop timers."""
+        self.closed = True
+        for fut in list(self._futures):
+            fut.cancel()
+        if self._matrix_timer is not None:
+            self._matrix_timer.cancel()
+
+    def _if_open(self, fn: Callable[[], Any]) -> Callable[[], Any]:
+        def run():
+            if self.closed:
+                return None
+            return fn()
+        return run
+
+    def _need_view(self) -> RobotView:
+        if self.view is None:
+            raise RuntimeError("session not built yet")
+        return self.view
+
+    def _guard(self, fn: Callable) -> Callable:
+        """Wrap a viser callback: an exception goes to the status line and the terminal, never the browser."""
+        def wrapper(*args, **kwargs):
+            try:
+                return fn(*args, **kwargs)
+            except Exception as exc:  # noqa: BLE001
+                self._report(exc, getattr(fn, "__name__", "callback"))
+        wrapper.__name__ = getattr(fn, "__name__", "callback")
+        return wrapper
+
+    def _report(self, exc: BaseException, where: str) -> None:
+        log.error("error in %s:\n%s", where, "".join(traceback.format_exception(exc)))
+        try:
+            self.status(f"Error: {exc}")
+        except Exception:  # noqa: BLE001
+            pass
+
+    def _notify(self, callbacks: list[Callable]) -> None:
+        for fn in callbacks:
+            try:
+                fn(self)
+            except Exception as exc:  # noqa: BLE001
+                self._report(exc, getattr(fn, "__name__", "view callback"))
+
+    def _set_sliders(self, q: np.ndarray) -> None:
+        view = self._need_view()
+        self._syncing = True
+        try:
+            for k, s in enumerate(view.panels.sliders):
+                s.value = _to_display(view.arm, k, q[k])
+        finally:
+            self._syncing = False
+
+    def _update(self, q: np.ndarray, *, move_target: bool = True, matrices: bool = False) -> None:
+        """The per-update path: kinematics, N frame poses, target, readout; matrices throttled."""
+        view = self._need_view()
+        view.q = q
+        arm = view.arm
+        kin = robots.kinematics(arm, q)
+        frames = kin.frames.tolist()
+        with self.client.atomic():
+            view.scene.set_frames(frames)
+            if move_target and not self._dragging:
+                view.scene.set_target(frames[-1])
+            readings = robots.singularities(arm, q) if arm.singularities else []
+            text = format_readout(arm, kin, readings)
+            if text != self._last_readout:
+                self._last_readout = text
+                view.panels.readout.content = text
+            near = tuple(r.factor.kind for r in readings if r.near)
+            if near != self._auto_highlight:
+                self._auto_highlight = near
+                self._repaint_highlight()
+            if matrices:
+                self._update_matrices(kin)
+            else:
+                self._schedule_matrices()
+        self._notify(self._pose_callbacks)
+        self.app.pose_changed(self, q)
+
+    def _schedule_matrices(self) -> None:
+        now = time.monotonic()
+        if now - self._last_matrix_time >= MATRIX_INTERVAL_S:
+            self._update_matrices(None)
+            return
+        if self._matrix_timer is None:
+            delay = MATRIX_INTERVAL_S - (now - self._last_matrix_time)
+
+            def later():
+                with self.lock:
+                    self._matrix_timer = None
+                    if not self.closed:
+                        self._guard(self._update_matrices)(None)
+            self._matrix_timer = threading.Timer(delay, later)
+            self._matrix_timer.daemon = True
+            self._matrix_timer.start()
+
+    def _update_matrices(self, kin) -> None:
+        """Numeric A_i, T_0^N and J at the current pose; a handle is re-sent only if its text changed."""
+        view = self._need_view()
+        self._last_matrix_time = time.monotonic()
+        if kin is None:
+            kin = robots.kinematics(view.arm, view.q)
+        p = view.panels
+        row = p.selected_row()
+        T = kin.frames
+        A = _rigid_inverse(T[row - 1]) @ T[row]
+        N = len(view.arm.dh)
+        updates = {
+            "A": (p.numeric_A, mathview.matrix_html(f"A_{row} (numeric, current pose)", A)),
+            "T": (p.numeric_T, mathview.matrix_html(f"T_0^{N} (numeric, current pose)", T[-1])),
+            "J": (p.numeric_J, mathview.matrix_html("J (numeric, [v; ω], base frame, at o_" + str(N) + ")",
+                                                    kin.jacobian)),
+        }
+        for key, (handle, text) in updates.items():
+            if self._matrix_cache.get(key) != text:
+                self._matrix_cache[key] = text
+                handle.content = text
+
+    def _repaint_highlight(self) -> None:
+        view = self._need_view()
+        sc = view.scene
+        sc.clear_highlight()
+        by_color: dict[tuple, list[int]] = {}
+        for i, c in self._manual_highlight.items():
+            by_color.setdefault(c, []).append(i)
+        lines: set[int] = set()
+        for kind in self._auto_highlight:
+            links, axes = singular_highlight(view.arm, kind)
+            by_color.setdefault(HIGHLIGHT, []).extend(links)
+            lines.update(axes)
+        for c, links in by_color.items():
+            sc.highlight(links, c)
+        sc.show_z_lines(lines)
+
+    def _apply_overlay_widgets(self) -> None:
+        """Make the View tab's checkboxes show the scene's state."""
+        if self.shared is None or self.view is None:
+            return
+        sc = self.view.scene
+        self._syncing = True
+        try:
+            self.shared.show_frames.value = sc.frame_visible
+            self.shared.show_labels.value = sc.label_visible
+            self.shared.show_meshes.value = sc.mesh_visible
+            row = next((i for i, g in enumerate(sc.dh_overlays, start=1) if g[0].visible), None)
+            self.view.panels.dh_row.value = "none" if row is None else f"row {row}"
+        finally:
+            self._syncing = False
+
+    def _set_follower_controls(self) -> None:
+        """In presenter mode, a follower's joint controls are disabled (it shows the shared pose)."""
+        if self.view is None or self.shared is None:
+            return
+        off = self.follower
+        for s in self.view.panels.sliders:
+            s.disabled = off
+        for b in (self.shared.home, self.shared.zero, self.shared.random, self.shared.robot, self.shared.ik):
+            b.disabled = off
+        for b in self.view.panels.jump_buttons:
+            b.disabled = off
+        if off:
+            self.view.scene.target.visible = False
+
+    # ------------------------------------------------------------------ callbacks (wired in panels.py)
+    def on_slider(self, k: int, value: float) -> None:
+        if self._syncing or self.follower:
+            return
+        with self.lock:
+            view = self._need_view()
+            q = view.q.copy()
+            q[k] = _from_display(view.arm, k, value)
+            self._update(q)
+
+    def on_button(self, which: str) -> None:
+        if self.follower:
+            return
+        arm = self.robot
+        if which == "home":
+            self.set_pose(arm.home)
+        elif which == "zero":
+            self.set_pose(np.zeros(arm.n))
+        elif which == "random":
+            lo, hi = _limits(arm)
+            rng = random.Random()
+            self.set_pose([rng.uniform(max(a, -math.pi), min(b, math.pi)) for a, b in zip(lo, hi)])
+        self.status("Ready.")
+
+    def on_jump(self, factor: robots.SingularityFactor) -> None:
+        if self.follower:
+            return
+        self.set_pose(factor.at)
+        self.status(f"Jumped to a {factor.kind} singularity: {factor.description}")
+
+    def on_overlay_widget(self) -> None:
+        if self._syncing or self.shared is None or self.view is None:
+            return
+        choice = self.view.panels.dh_row.value
+        row = None if choice == "none" else int(choice.split()[-1])
+        with self.lock:
+            self.view.scene.set_overlays(frames=self.shared.show_frames.value, labels=self.shared.show_labels.value,
+                                         meshes=self.shared.show_meshes.value, dh_row=row)
+
+    def on_ik_toggle(self, on: bool) -> None:
+        if self._syncing:
+            return
+        with self.lock:
+            view = self._need_view()
+            view.scene.target.visible = bool(on) and not self.follower
+            if on:
+                view.scene.set_target(robots.fk(view.arm, view.q)[-1])
+                self.status("Drag the gizmo at the tool: numeric IK (damped least squares) moves the joints.")
+
+    def _on_drag_start(self, event) -> None:
+        self._dragging = True
+
+    def _on_drag_end(self, event) -> None:
+        with self.lock:
+            self._dragging = False
+            view = self._need_view()
+            view.scene.set_target(robots.fk(view.arm, view.q)[-1])
+
+    def _on_target_update(self, event) -> None:
+        if self._syncing or self.follower:
+            return
+        with self.lock:
+            view = self._need_view()
+            handle = event.target
+            T = np.eye(4)
+            T[:3, :3] = _quat_to_matrix(handle.wxyz)
+            T[:3, 3] = handle.position
+            res = solve_ik(view.arm, view.q, T, max_iterations=30)
+            self.set_pose(res.q, move_target=False)
+            if not res.converged:
+                self.status(f"IK: the target is out of reach or singular here (residual {res.error:.3g}); "
+                            "showing the closest pose found.")
+
+
+# ---------------------------------------------------------------------- pure helpers (unit-tested)
+def format_readout(arm: robots.Robot, kin, readings) -> str:
+    """HTML of the det J / manipulability readout with the singularity warning."""
+    unit = mathview.det_unit(arm)
+    if kin.det is not None:
+        head = f"det J = {kin.det:.4g}" + (f" {unit}" if unit else "")
+    else:
+        head = "det J: J is not square"
+    head += f" &nbsp;·&nbsp; manipulability = {kin.manipulability:.4g}"
+    near = [r for r in readings if r.near]
+    if near:
+        warn = "<br>".join(f"singular — {r.message}" for r in near)
+        body = f"<div style='color:#c62828;font-weight:700'>{warn}</div>"
+    elif readings:
+        closest = min(readings, key=lambda r: r.distance / max(r.factor.threshold, 1e-12))
+        body = f"<div style='color:#2e7d32'>regular pose · closest factor: {closest.label} = {closest.value:.3g}" \
+               + (f" {closest.unit}" if closest.unit else "") + "</div>"
+    else:
+        body = ""
+    return f"<div style='font-size:0.9em;padding:2px 0'><div>{head}</div>{body}</div>"
+
+
+def singular_highlight(arm: robots.Robot, kind: str) -> tuple[list[int], list[int]]:
+    """(links to colour, frames whose z axis to draw) for a singularity family of ``arm``.
+
+    wrist (factor in q_k): axes of joints k-1 and k+1 (z_{k-2}, z_k) are parallel, links k-1..k+1;
+    elbow (q_k): links k-1 and k are aligned; shoulder: joint 1's axis z_0 and the factor's links.
+    """
+    factor = next((f for f in arm.singularities if f.kind == kind), None)
+    if factor is None:
+        return [], []
+    names = {f"q{k + 1}" for k in range(arm.n)}
+    joints = sorted(int(nm[1:]) for nm in robots.parse(factor.factor, names | set(arm.parameters)).names if nm in names)
+    N = len(arm.dh)
+    if not joints:
+        return list(range(1, N + 1)), []
+    if kind == "wrist" and len(joints) == 1:
+        k = joints[0]
+        links = [j for j in (k - 1, k, k + 1) if 1 <= j <= N]
+        axes = [j for j in (k - 2, k) if 0 <= j < N]
+        return links, axes
+    if kind == "elbow" and len(joints) == 1:
+        k = joints[0]
+        return [j for j in (k - 1, k) if 1 <= j <= N], []
+    if kind == "shoulder":
+        return joints, [0]
+    return joints, [j - 1 for j in joints]
+
+
+def _status_markdown(text: str) -> str:
+    safe = text.replace("\n", " ").replace("<", "&lt;")
+    return f"<span style='font-size:0.85em'>{safe}</span>"
+
+
+def _limits(arm: robots.Robot) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = [], []
+    for i in arm.joint_rows:
+        lim = arm.dh[i].limits
+        lo.append(-math.inf if lim is None else lim[0])
+        hi.append(math.inf if lim is None else lim[1])
+    return np.array(lo), np.array(hi)
+
+
+def _to_display(arm: robots.Robot, k: int, value: float) -> float:
+    """Stored (rad / m) -> shown (deg / m)."""
+    return float(math.degrees(value)) if arm.joint_types[k] == "R" else float(value)
+
+
+def _from_display(arm: robots.Robot, k: int, value: float) -> float:
+    return math.radians(float(value)) if arm.joint_types[k] == "R" else float(value)
+
+
+def _rigid_inverse(T: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    R = T[:3, :3]
+    out[:3, :3] = R.T
+    out[:3, 3] = -R.T @ T[:3, 3]
+    return out
+
+
+def _quat_to_matrix(wxyz) -> np.ndarray:
+    w, x, y, z = (float(v) for v in wxyz)
+    n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+__all__ += ["quat_wxyz"]
