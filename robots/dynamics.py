@@ -25,7 +25,7 @@ Indices are 0-based in Python (``eom.christoffel[i][j][k]``) and 1-based in the 
 >>> eom.qd, eom.christoffel[0][0][1]
 ((qd1, qd2), sin(q2)/2)
 >>> eom.tau[1]
-qdd1 + qdd2 + qd1**2*sin(q2)/2
+qd1**2*sin(q2)/2 + qdd1 + qdd2
 """
 
 from __future__ import annotations
