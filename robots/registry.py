@@ -15,6 +15,7 @@ example of the format.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from functools import lru_cache
 from pathlib import Path
@@ -68,7 +69,10 @@ def load_file(path: str | Path) -> Robot:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        line = getattr(exc, "lineno", None)
+        line = getattr(exc, "lineno", None)  # Python >= 3.14; before, only the message has it
+        if line is None:
+            found = re.search(r"at line (\d+)", str(exc))
+            line = int(found.group(1)) if found else None
         raise RobotFileError(path, "toml", f"not valid TOML: {exc}", line) from None
     return _Loader(path, text, data).robot()
 
@@ -85,7 +89,7 @@ class _Loader:
         start, end = 0, len(self.lines)
         if table is not None:
             header_hits = [i for i, ln in enumerate(self.lines)
-                           if ln.strip() in (f"[[{table}]]", f"[{table}]")]
+                           if ln.split("#")[0].strip() in (f"[[{table}]]", f"[{table}]")]
             k = index or 0
             if k < len(header_hits):
                 start = header_hits[k]
@@ -272,6 +276,8 @@ class _Loader:
         for i, s in enumerate(raw):
             where = ("singularities", i)
             label = f"singularities[{i + 1}]"
+            if not isinstance(s, dict):
+                self.fail(label, "must be a table", *where)
             kind = self.require(s, "kind", f"{label}.kind", str, where)
             factor = self.require(s, "factor", f"{label}.factor", str, where)
             self.formula(factor, f"{label}.factor", allowed | joint_names, (*where, "factor"))
@@ -280,6 +286,8 @@ class _Loader:
                 self.fail(f"{label}.at", f"must give a configuration on the singularity ({n} joint values)", *where, "at")
             at_v = tuple(self.number(x, f"{label}.at", parameters, allowed, (*where, "at"), angle)[0] for x in at)
             threshold = self.require(s, "threshold", f"{label}.threshold", (int, float), where)
+            if not (math.isfinite(threshold) and threshold > 0):
+                self.fail(f"{label}.threshold", f"must be a positive number, got {threshold!r}", *where, "threshold")
             out.append(SingularityFactor(kind=kind, factor=factor, label=str(s.get("label", factor)),
                                          unit=str(s.get("unit", "")), threshold=float(threshold),
                                          description=str(s.get("description", "")), at=at_v))
@@ -289,12 +297,20 @@ class _Loader:
         if not isinstance(raw, dict):
             self.fail("visual", "must be a table", "visual")
         urdf = raw.get("urdf")
+        radius = raw.get("link_radius", 0.04)
+        if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not math.isfinite(radius) or radius <= 0:
+            self.fail("visual.link_radius", f"must be a positive number (metres), got {radius!r}", "visual", None, "link_radius")
         if urdf is None:
-            return Visual(link_radius=float(raw.get("link_radius", 0.04)))
+            return Visual(link_radius=float(radius))
+        if not isinstance(urdf, str):
+            self.fail("visual.urdf", f"must be a file name, got {urdf!r}", "visual", None, "urdf")
         path = (self.path.parent / urdf).resolve()
         if not path.is_file():
             self.fail("visual.urdf", f"file not found: {path}", "visual", None, "urdf")
-        joint_map = tuple(raw.get("joints", ()))
+        joint_map = raw.get("joints", [])
+        if not (isinstance(joint_map, list) and all(isinstance(j, str) for j in joint_map)):
+            self.fail("visual.joints", f"must be a list of URDF joint names, got {joint_map!r}", "visual", None, "joints")
+        joint_map = tuple(joint_map)
         if len(joint_map) != n:
             self.fail("visual.joints", f"must name the {n} URDF joints in DH order", "visual", None, "joints")
         return Visual(urdf=path, base_link=str(raw.get("base_link", "")), tool_link=str(raw.get("tool_link", "")),
