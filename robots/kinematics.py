@@ -73,7 +73,7 @@ def jacobian(arm: Robot, q: Sequence[float]) -> np.ndarray:
 
     >>> import robots
     >>> J = robots.jacobian(robots.load("planar2r"), [0.0, 0.0])
-    >>> J[:2].round(6).tolist()
+    >>> (J[:2].round(6) + 0.0).tolist()     # + 0.0 turns -0.0 into 0.0
     [[0.0, 0.0], [1.8, 0.8]]
     """
     return _compiled(arm).jacobian(_check_q(arm, q))

@@ -101,7 +101,7 @@ class Robot:
     >>> import robots
     >>> arm = robots.load("planar2r")
     >>> arm.n, len(arm.dh), arm.joint_labels
-    (2, 2, ('q1', 'q2'))
+    (2, 2, ('q1 (shoulder)', 'q2 (elbow)'))
     """
 
     name: str
