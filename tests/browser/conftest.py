@@ -1,0 +1,110 @@
+"""Fixtures for the real-browser tests: the app as a subprocess, Debian's headless Chromium, and
+per-page console-error collection.
+
+* ``app_url`` / ``presenter_app``: one app process per test module (started on a free loopback port,
+  waited for until HTTP 200, always stopped afterwards, even when a test fails);
+* ``browser``: one headless Chromium for the whole session (``/usr/bin/chromium``, never
+  ``playwright install``); every browser test is skipped with a clear reason if it is missing;
+* ``new_page``: a factory for fresh tabs (each its own browser context, i.e. its own viser client);
+  console errors and uncaught page errors on any of them fail the test at teardown.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+if str(REPO) not in sys.path:  # make tests.support importable however pytest was started
+    sys.path.insert(0, str(REPO))
+
+from tests.support import app_process  # noqa: E402
+from tests.support.browser import CHROMIUM, ConsoleLog, launch  # noqa: E402
+
+IGNORED_CONSOLE_ERRORS = ()
+"""Substrings of console errors that are not the app's fault (none so far: keep it that way)."""
+
+
+def pytest_collection_modifyitems(config, items):
+    browser_items = [item for item in items if "browser" in item.keywords]
+    reason = None
+    if not CHROMIUM.exists():
+        reason = f"{CHROMIUM} is missing (apt-get install chromium); CI installs it"
+    else:
+        try:
+            import playwright.sync_api  # noqa: F401
+        except ImportError:
+            reason = "the playwright Python package is not installed (pip install -e '.[test]')"
+    if reason is not None:
+        for item in browser_items:
+            item.add_marker(pytest.mark.skip(reason=reason))
+
+
+@pytest.fixture(scope="session")
+def playwright_instance():
+    if not CHROMIUM.exists():
+        pytest.skip(f"{CHROMIUM} is missing (apt-get install chromium); CI installs it")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        yield playwright
+
+
+@pytest.fixture(scope="session")
+def browser(playwright_instance):
+    browser = launch(playwright_instance)
+    try:
+        yield browser
+    finally:
+        browser.close()
+
+
+@pytest.fixture(scope="module")
+def app():
+    """The app in default mode (each tab its own state)."""
+    try:
+        with app_process.running_app() as running:
+            yield running
+    except app_process.AppStartError as error:
+        pytest.fail(str(error), pytrace=False)
+
+
+@pytest.fixture(scope="module")
+def presenter_app():
+    """The app in presenter mode; ``.token`` is the printed presenter token."""
+    try:
+        with app_process.running_app(presenter=True) as running:
+            yield running
+    except app_process.AppStartError as error:
+        pytest.fail(str(error), pytrace=False)
+
+
+@pytest.fixture
+def new_page(browser):
+    """``new_page()`` -> a fresh tab (own browser context, so its own viser client) of 1280x800.
+
+    Console errors and page errors on any page it made fail the test when the test ends."""
+    contexts = []
+    logs: list[tuple[object, ConsoleLog]] = []
+
+    def make(*, width: int = 1280, height: int = 800):
+        context = browser.new_context(viewport={"width": width, "height": height})
+        contexts.append(context)
+        page = context.new_page()
+        logs.append((page, ConsoleLog().attach(page)))
+        page.console_log = logs[-1][1]
+        return page
+
+    yield make
+    errors = [
+        f"tab {i}: {error}"
+        for i, (_page, log) in enumerate(logs)
+        for error in log.errors
+        if not any(ignored in error for ignored in IGNORED_CONSOLE_ERRORS)
+    ]
+    for context in contexts:
+        context.close()
+    if errors:
+        pytest.fail("browser console errors:\n" + "\n".join(errors), pytrace=False)

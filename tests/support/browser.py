@@ -1,0 +1,166 @@
+"""Driving viser's page in Debian's headless Chromium with Playwright (shared by tests and scripts).
+
+Never ``playwright install``: we launch ``/usr/bin/chromium`` with software WebGL (SwiftShader).
+Software rendering on two cores arrives in bursts, so every helper here waits for a DOM condition
+instead of sleeping.
+
+viser's sliders are Mantine sliders: a row holds ``<label for=UUID>`` text, the slider root
+``#UUID`` with a ``[role=slider]`` thumb carrying ``aria-valuenow``, and an
+``input.mantine-NumberInput-input`` number box; typing in the box and pressing Enter moves the joint.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+from pathlib import Path
+
+CHROMIUM = Path("/usr/bin/chromium")
+"""Debian's Chromium (``apt-get install chromium``); CI installs it."""
+
+LAUNCH_ARGS = (
+    "--no-sandbox",
+    "--enable-unsafe-swiftshader",
+    "--use-angle=swiftshader",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
+"""Chromium flags that work headless on this kind of machine (software WebGL, no network chatter)."""
+
+TIMEOUT_MS = 30_000
+"""Upper bound for any single DOM wait (software WebGL can stall the page for seconds)."""
+
+TRACEBACK = re.compile(r"Traceback \(most recent call last\)|File \"[^\"]+\", line \d+")
+"""Python traceback text, which must never reach a student's page."""
+
+
+def launch(playwright):
+    """Launch headless Debian Chromium through Playwright."""
+    return playwright.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=list(LAUNCH_ARGS))
+
+
+@dataclasses.dataclass
+class ConsoleLog:
+    """Console errors and uncaught page errors seen on one page."""
+
+    errors: list[str] = dataclasses.field(default_factory=list)
+    messages: list[str] = dataclasses.field(default_factory=list)
+
+    def attach(self, page) -> "ConsoleLog":
+        page.on("console", self._on_console)
+        page.on("pageerror", lambda error: self.errors.append(f"pageerror: {error}"))
+        return self
+
+    def _on_console(self, message) -> None:
+        line = f"{message.type}: {message.text}"
+        self.messages.append(line)
+        if message.type == "error":
+            self.errors.append(line)
+
+
+def xpath_literal(text: str) -> str:
+    """``text`` as an XPath 1.0 string literal (handles both quote kinds)."""
+    if '"' not in text:
+        return f'"{text}"'
+    if "'" not in text:
+        return f"'{text}'"
+    return "concat(" + ", '\"', ".join(f'"{part}"' for part in text.split('"')) + ")"
+
+
+def open_app(page, url: str, *, sliders: int = 1) -> None:
+    """Load the app and wait until at least ``sliders`` slider thumbs are on the page."""
+    page.goto(url, wait_until="domcontentloaded", timeout=TIMEOUT_MS)
+    page.wait_for_function(
+        "n => document.querySelectorAll('[role=slider]').length >= n", arg=sliders, timeout=TIMEOUT_MS
+    )
+
+
+def slider_labels(page) -> list[str]:
+    """The label texts of every slider row on the page, in page order."""
+    return page.evaluate(
+        """() => [...document.querySelectorAll('[role=slider]')].map(thumb => {
+            const root = thumb.closest('.mantine-Slider-root');
+            const label = root && root.id ? document.querySelector(`label[for="${CSS.escape(root.id)}"]`) : null;
+            return label ? label.textContent.trim() : '';
+        })"""
+    )
+
+
+def slider_row(page, label: str):
+    """Locator of the Mantine flex row holding the slider labelled exactly ``label``."""
+    return page.locator(
+        f"xpath=//label[normalize-space(.)={xpath_literal(label)}]"
+        "/ancestor::div[contains(concat(' ', @class, ' '), ' mantine-Flex-root ')][1]"
+    )
+
+
+def slider_value(page, label: str) -> float:
+    """The slider's current value, read from its thumb's ``aria-valuenow``."""
+    return float(slider_row(page, label).locator("[role=slider]").get_attribute("aria-valuenow", timeout=TIMEOUT_MS))
+
+
+def set_slider(page, label: str, value: float) -> None:
+    """Type ``value`` into the slider's number box and press Enter, then wait for the thumb to show it."""
+    box = slider_row(page, label).locator("input.mantine-NumberInput-input")
+    box.fill(_format(value), timeout=TIMEOUT_MS)
+    box.press("Enter", timeout=TIMEOUT_MS)
+    wait_slider_value(page, label, value)
+
+
+def wait_slider_value(page, label: str, value: float, *, tolerance: float = 1e-6) -> None:
+    """Wait until the thumb of slider ``label`` reports ``value`` (within ``tolerance``)."""
+    thumb = slider_row(page, label).locator("[role=slider]")
+    thumb.wait_for(timeout=TIMEOUT_MS)
+    thumb.evaluate(
+        """(el, [want, tol, timeout]) => new Promise((resolve, reject) => {
+            const ok = () => Math.abs(parseFloat(el.getAttribute('aria-valuenow')) - want) <= tol;
+            if (ok()) return resolve();
+            const obs = new MutationObserver(() => { if (ok()) { obs.disconnect(); resolve(); } });
+            obs.observe(el, {attributes: true});
+            setTimeout(() => { obs.disconnect();
+                reject(new Error(`slider stayed at ${el.getAttribute('aria-valuenow')}, wanted ${want}`)); }, timeout);
+        })""",
+        [value, tolerance, TIMEOUT_MS],
+    )
+
+
+def click_button(page, text: str) -> None:
+    """Click the viser button whose text is exactly ``text``."""
+    page.get_by_role("button", name=text, exact=True).click(timeout=TIMEOUT_MS)
+
+
+def wait_text(page, *needles: str, within: str = "body") -> None:
+    """Wait until the text of the first element matching CSS ``within`` contains every needle."""
+    page.wait_for_function(
+        """([sel, needles]) => { const el = document.querySelector(sel);
+            return el !== null && needles.every(n => el.innerText.includes(n)); }""",
+        arg=[within, list(needles)],
+        timeout=TIMEOUT_MS,
+    )
+
+
+def text_containing(page, needle: str) -> str:
+    """innerText of the smallest element whose text contains ``needle`` ('' if none)."""
+    return page.evaluate(
+        """needle => { let best = null;
+            for (const el of document.querySelectorAll('body *')) {
+                if (el.children.length > 0 && !el.innerText) continue;
+                const t = el.innerText || '';
+                if (t.includes(needle) && (best === null || t.length < best.length)) best = t;
+            }
+            return best || ''; }""",
+        needle,
+    )
+
+
+def page_text(page) -> str:
+    """All visible text of the page."""
+    return page.evaluate("() => document.body.innerText")
+
+
+def _format(value: float) -> str:
+    return json.dumps(float(value)) if value != int(value) else str(int(value))
