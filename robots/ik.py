@@ -71,7 +71,7 @@ def solve_ik(
     max_iterations: int = 100,
     tol_position: float = 1e-6,
     tol_rotation: float = 1e-6,
-    max_step: float = 0.5,
+    max_step: float = 0.3,
 ) -> IKResult:
     """Move ``q0`` towards the tool pose ``T_target`` ((4, 4), base frame) by damped least squares.
 
@@ -98,8 +98,8 @@ def solve_ik(
     idx = [TASK_ROWS.index(r) for r in names]
     pos_idx = [k for k, i in enumerate(idx) if i < 3]
     rot_idx = [k for k, i in enumerate(idx) if i >= 3]
-    lo, hi = _limits(arm)
-    q = np.clip(q, lo, hi)
+    lo, hi, wrap = _limits(arm)
+    q = _into_limits(q, lo, hi, wrap)
     lam2 = damping * damping
     eye = np.eye(len(idx))
     err = math.inf
@@ -118,17 +118,29 @@ def solve_ik(
         biggest = float(np.max(np.abs(dq)))
         if biggest > max_step:
             dq *= max_step / biggest
-        q = np.clip(q + dq, lo, hi)
+        q = _into_limits(q + dq, lo, hi, wrap)
     return IKResult(q, False, max_iterations, err)
 
 
-def _limits(arm: Robot) -> tuple[np.ndarray, np.ndarray]:
-    lo, hi = [], []
+def _limits(arm: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lower and upper limits, and which joints wrap: a revolute joint whose range is a full turn
+    (or more) has no wall, so +180 deg continues at -180 deg instead of sticking there."""
+    lo, hi, wrap = [], [], []
     for i in arm.joint_rows:
         lim = arm.dh[i].limits
         lo.append(-math.inf if lim is None else lim[0])
         hi.append(math.inf if lim is None else lim[1])
-    return np.array(lo), np.array(hi)
+        wrap.append(arm.dh[i].joint == "R" and lim is not None and lim[1] - lim[0] >= 2 * math.pi - 1e-9)
+    return np.array(lo), np.array(hi), np.array(wrap)
+
+
+def _into_limits(q: np.ndarray, lo: np.ndarray, hi: np.ndarray, wrap: np.ndarray) -> np.ndarray:
+    out = np.clip(q, lo, hi)
+    outside = wrap & ((q < lo) | (q > hi))
+    if outside.any():
+        turn = 2 * math.pi
+        out[outside] = q[outside] - turn * np.floor((q[outside] - lo[outside]) / turn)
+    return out
 
 
 def _rotation_vector(R: np.ndarray) -> np.ndarray:
