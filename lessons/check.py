@@ -410,12 +410,14 @@ class Case:
     hints: Mapping[str, Any]
     """Likely wrong answers named by the exercise: cause text -> that wrong answer."""
     evaluator: _Evaluator
+    rel_tol: float | None = None
+    abs_tol: float | None = None
 
     def same(self, a, b) -> bool:
         """a and b (matrices) have the same shape and agree numerically in every entry."""
         if getattr(a, "shape", None) != getattr(b, "shape", None):
             return False
-        return all(self.evaluator.same(x, y) is True for x, y in zip(a, b))
+        return all(self.evaluator.same(x, y, self.rel_tol, self.abs_tol) is True for x, y in zip(a, b))
 
 
 Diagnosis = Callable[[Case], "str | None"]
@@ -495,10 +497,7 @@ def _modified_dh(c: Case) -> str | None:
 
 
 def _hinted(c: Case) -> str | None:
-    import sympy as sp
-
     for cause, wrong in c.hints.items():
-        wrong = sp.Matrix(wrong) if not c.scalar or isinstance(wrong, (list, tuple)) else sp.Matrix([[wrong]])
         if c.same(c.answer, wrong):
             return cause
     return None
@@ -521,14 +520,14 @@ def _entry_dropped(expected, answer, c: Case) -> str | None:
     if len(terms) < 2 or len(terms) > 40:
         return None
     for t in terms:
-        if c.evaluator.same(answer, expected - t) is True:
-            names = ", ".join(sorted({s.name for s in t.free_symbols})) or "a constant"
-            return f"one term is missing (a term in {names})"
+        if c.evaluator.same(answer, expected - t, c.rel_tol, c.abs_tol) is True:
+            names = ", ".join(sorted({s.name for s in t.free_symbols}))
+            return f"one term is missing (a term in {names})" if names else "the constant term is missing"
     return None
 
 
 def _entry_cause(expected, answer, c: Case) -> str | None:
-    same = lambda a, b: c.evaluator.same(a, b) is True  # noqa: E731
+    same = lambda a, b: c.evaluator.same(a, b, c.rel_tol, c.abs_tol) is True  # noqa: E731
     if expected != 0 and same(answer, -expected):
         return "wrong sign"
     if expected != 0 and same(answer, expected * 1000):
@@ -542,7 +541,7 @@ def _entry_cause(expected, answer, c: Case) -> str | None:
 
 #: Whole-answer diagnoses, tried in order; the first that recognises the mistake is reported.
 DIAGNOSES: list[Diagnosis] = [
-    _transposed, _row_order, _sign_flip, _scale, _half, _theta_alpha, _modified_dh, _hinted, _dropped_term,
+    _hinted, _transposed, _row_order, _sign_flip, _scale, _half, _theta_alpha, _modified_dh, _dropped_term,
 ]
 #: Per-entry diagnoses for matrices: ``f(expected_entry, answer_entry, case) -> str | None``.
 ENTRY_DIAGNOSES: list[Callable[[Any, Any, Case], "str | None"]] = [_entry_cause]
@@ -557,6 +556,7 @@ def check_answer(
     text: Any,
     *,
     hints: Mapping[str, Any] | None = None,
+    names: Any = (),
     rel_tol: float | None = None,
     abs_tol: float | None = None,
     timeout_s: float = 3.0,
@@ -565,7 +565,8 @@ def check_answer(
 
     ``expected``: sympy expression, sympy Matrix (or nested list) or number; names in ``text``
     are matched to its free symbols by name (``q_1`` for ``q1``, ``\\theta_1`` for ``theta1``,
-    ``\\dot q_1`` for ``qd1``).  ``hints``: cause -> a likely wrong answer, reported when the
+    ``\\dot q_1`` for ``qd1``).  ``names``: further sympy symbols the answer may use (e.g. all
+    of the robot's parameters).  ``hints``: cause -> a likely wrong answer, reported when the
     answer equals it.  ``rel_tol``/``abs_tol``: accept numeric answers within this tolerance
     (e.g. measured values); by default equivalence is exact.  ``timeout_s`` bounds the symbolic
     confirmation (a numerically equal answer is accepted if it does not finish).
@@ -576,7 +577,7 @@ def check_answer(
     I cannot read this answer: this is not a formula I can read near character 1: check brackets and operators
     """
     try:
-        return _check(expected, text, dict(hints or {}), rel_tol, abs_tol, timeout_s)
+        return _check(expected, text, dict(hints or {}), set(names), rel_tol, abs_tol, timeout_s)
     except (RecursionError, MemoryError):
         return Verdict(False, "I cannot read this answer: it is too complicated (too deeply nested or too large)")
 
@@ -591,11 +592,11 @@ def _as_matrix(value):
     return sp.Matrix([[sp.sympify(value)]]), True
 
 
-def _check(expected, text, hints, rel_tol, abs_tol, timeout_s) -> Verdict:
+def _check(expected, text, hints, names, rel_tol, abs_tol, timeout_s) -> Verdict:
     import sympy as sp
 
     E, scalar = _as_matrix(expected)
-    symbols = E.free_symbols
+    symbols = E.free_symbols | {s for s in names if getattr(s, "is_Symbol", False)}
     try:
         given = parse_answer(text, symbols)
     except FormulaError as exc:
@@ -611,8 +612,10 @@ def _check(expected, text, hints, rel_tol, abs_tol, timeout_s) -> Verdict:
     A = given if is_matrix and not scalar else sp.Matrix([[given]]) if not is_matrix else given
     if not scalar and not is_matrix:
         return Verdict(False, f"a {_shape(E)} matrix is expected, not a single expression: write [[a, b], [c, d]]", cause="wrong shape")
-    evaluator = _Evaluator(symbols)
-    case = Case(E, A, scalar, hints, evaluator)
+    hints = {cause: _as_matrix(wrong)[0] for cause, wrong in hints.items()}
+    used = A.free_symbols | E.free_symbols | {s for h in hints.values() for s in h.free_symbols}
+    evaluator = _Evaluator(used)
+    case = Case(E, A, scalar, hints, evaluator, rel_tol, abs_tol)
 
     if A.shape != E.shape:
         if A.shape == E.T.shape and case.same(A, E.T):
@@ -654,6 +657,9 @@ def _check(expected, text, hints, rel_tol, abs_tol, timeout_s) -> Verdict:
         return Verdict(True, "Correct.", [], None, method)
 
     cause = next((msg for diagnose in DIAGNOSES if (msg := _safely(diagnose, case))), None)
+    stray = sorted(s.name for s in A.free_symbols - E.free_symbols)
+    if stray and cause is None:
+        cause = f"the right answer does not depend on {', '.join(stray)}"
     if scalar:
         feedback = "Not correct" + (f": {cause}." if cause else ".")
         return Verdict(False, feedback, [], cause, method)
