@@ -31,6 +31,7 @@ def _is_loopback(host: str) -> bool:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("websockets").setLevel(logging.WARNING)
     from .server import PortInUse, start  # noqa: PLC0415  (viser is heavy: after --help)
 
     if not _is_loopback(args.host):

@@ -27,6 +27,8 @@ __all__ = [
 ]
 
 _STYLE = "font-size: 0.82em; overflow-x: auto; max-width: 100%;"
+_MATH_STYLE = " style=\"font-family: 'DejaVu Math TeX Gyre', 'STIX Two Math', 'Latin Modern Math', math\""
+"""An OpenType MATH font makes the brackets stretch (Debian: fonts-dejavu-extra)."""
 
 
 def wrap(title: str, body: str) -> str:
@@ -52,7 +54,7 @@ def numeric_matrix(M: np.ndarray, digits: int = 3) -> str:
         "<mtr>" + "".join(f"<mtd><mn>{_fmt(float(x), digits)}</mn></mtd>" for x in row) + "</mtr>" for row in M
     )
     return (
-        "<math display='block'><mrow><mo>[</mo><mtable columnalign='right' columnspacing='0.6em'>"
+        f"<math display='block'{_MATH_STYLE}><mrow><mo>[</mo><mtable columnalign='right' columnspacing='0.6em'>"
         f"{rows}</mtable><mo>]</mo></mrow></math>"
     )
 
@@ -86,12 +88,16 @@ def dh_table_html(arm: robots.Robot, symbolic: bool = True) -> str:
 
 
 def _dh_table_fallback(arm: robots.Robot) -> str:
+    import sympy as sp  # noqa: PLC0415
+
+    from robots import symbolic  # noqa: PLC0415
+
     head = "".join(f"<mtd><mi>{h}</mi></mtd>" for h in ("i", "θ", "d", "a", "α"))
     rows = []
-    for i, row in enumerate(arm.dh, start=1):
-        cells = [str(i)] + [html.escape(row.source.get(k, "")) for k in ("theta", "d", "a", "alpha")]
-        rows.append("<mtr>" + "".join(f"<mtd><mtext>{c}</mtext></mtd>" for c in cells) + "</mtr>")
-    return f"<math display='block'><mtable><mtr>{head}</mtr>{''.join(rows)}</mtable></math>"
+    for i, entries in enumerate(symbolic.row_entries(arm), start=1):
+        cells = [f"<mn>{i}</mn>"] + [sp.mathml(e, printer="presentation") for e in entries]
+        rows.append("<mtr>" + "".join(f"<mtd>{c}</mtd>" for c in cells) + "</mtr>")
+    return f"<math display='block'{_MATH_STYLE}><mtable columnspacing='1em'><mtr>{head}</mtr>{''.join(rows)}</mtable></math>"
 
 
 def _sym_mathml(expr) -> str:
@@ -100,7 +106,7 @@ def _sym_mathml(expr) -> str:
     except ImportError:
         import sympy as sp  # noqa: PLC0415
 
-        return f"<math display='block'>{sp.mathml(expr, printer='presentation')}</math>"
+        return f"<math display='block'{_MATH_STYLE}>{sp.mathml(expr, printer='presentation')}</math>"
 
 
 @lru_cache(maxsize=None)

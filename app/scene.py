@@ -26,7 +26,7 @@ import numpy as np
 
 import robots
 
-__all__ = ["RobotScene", "build_robot_scene", "quat_wxyz", "reach"]
+__all__ = ["RobotScene", "build_robot_scene", "frame_camera", "quat_wxyz", "reach"]
 
 log = logging.getLogger(__name__)
 
@@ -282,3 +282,13 @@ def _add_primitives(scene, arm, prefix, r, parts, base_colors) -> None:
     h = scene.add_icosphere(f"{prefix}/frame{N}/mesh/tool", radius=1.2 * r, color=(220, 80, 60))
     parts[N].append(h)
     base_colors[id(h)] = (220, 80, 60)
+
+
+def frame_camera(client, arm: robots.Robot) -> None:
+    """Point a tab's camera at the whole arm (after a robot switch)."""
+    L = reach(arm)
+    try:
+        client.camera.position = (0.75 * L, -0.95 * L, 0.6 * L)
+        client.camera.look_at = (-0.1 * L, 0.0, 0.15 * L)
+    except Exception:  # noqa: BLE001 - cosmetic only
+        log.debug("camera setup failed", exc_info=True)

@@ -81,7 +81,6 @@ class App:
                 session.set_robot(robot if self.presenter_mode else self.initial_robot)
                 if self.presenter_mode and q is not None and len(q) == session.robot.n:
                     session.set_pose(q)
-                _set_camera(client, session.robot)
                 if self.presenter_mode:
                     session.status("Following the presenter. Enter the presenter token to drive.")
         except Exception as exc:  # noqa: BLE001
@@ -89,6 +88,7 @@ class App:
             return
         for name in EXTRA_VIEWS:
             _build_extra(session, name)
+        session.ready = True
 
     def _on_disconnect(self, client: "viser.ClientHandle") -> None:
         with self.lock:
@@ -175,18 +175,6 @@ def _build_extra(session: Session, module_name: str) -> None:
             log.exception("could not show the error tab")
 
 
-def _set_camera(client, arm: robots.Robot) -> None:
-    from .scene import reach  # noqa: PLC0415
-
-    L = reach(arm)
-    try:
-        client.camera.position = (1.1 * L, -1.3 * L, 0.9 * L)
-        client.camera.look_at = (0.0, 0.0, 0.15 * L)
-        client.camera.up_direction = (0.0, 0.0, 1.0)
-    except Exception:  # noqa: BLE001 - cosmetic
-        log.debug("camera setup failed", exc_info=True)
-
-
 # ---------------------------------------------------------------------- start-up
 def check_port(host: str, port: int) -> None:
     """Raise PortInUse when ``host:port`` cannot be bound (viser itself would silently take the next port)."""
@@ -209,6 +197,8 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
     """Start the viser server and wire the sessions; returns the running App (``app.server.stop()``)."""
     import viser  # noqa: PLC0415
 
+    from .scene import reach  # noqa: PLC0415
+
     if robot not in robots.names():
         raise ValueError(f"unknown robot {robot!r}; choose one of: {', '.join(robots.names())}")
     robots.load(robot)
@@ -220,6 +210,10 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
     server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
     server.scene.set_up_direction("+z")
     server.scene.add_grid("/grid", width=4.0, height=4.0, cell_size=0.1, section_size=0.5, position=(0.0, 0.0, 0.0))
+    L = reach(robots.load(robot))
+    server.initial_camera.position = (0.75 * L, -0.95 * L, 0.6 * L)
+    server.initial_camera.look_at = (-0.1 * L, 0.0, 0.15 * L)
+    server.initial_camera.up = (0.0, 0.0, 1.0)
     token = secrets.token_hex(3).upper() if presenter else None
     app = App(server, robot, token)
     app.attach()

@@ -51,7 +51,7 @@ import robots
 from robots.ik import solve_ik
 
 from . import mathview
-from .scene import RobotScene, build_robot_scene, quat_wxyz
+from .scene import RobotScene, build_robot_scene, frame_camera, quat_wxyz
 
 if TYPE_CHECKING:  # pragma: no cover
     import viser
@@ -89,6 +89,8 @@ class Session:
     view: RobotView | None = None
     shared: "SharedPanels | None" = None
     closed: bool = False
+    ready: bool = False
+    """True once the tab is fully built (robot, panels and the optional views)."""
     follower: bool = False
     """In presenter mode: this tab follows the presenter (its controls are disabled)."""
     _syncing: bool = False
@@ -138,9 +140,7 @@ class Session:
                     view = RobotView(arm, rscene, None, np.array(arm.home, dtype=float))  # type: ignore[arg-type]
                     view.panels = panels.build_robot_panels(self, view)
                 self.views[name] = view
-                rscene.target.on_update(self._guard(self._on_target_update))
-                rscene.target.on_drag_start(self._guard(self._on_drag_start))
-                rscene.target.on_drag_end(self._guard(self._on_drag_end))
+                rscene.target.on_update(self._guard(self._on_target_event))
             new = self.views[name]
             old = self.view
             with self.client.atomic():
@@ -165,6 +165,10 @@ class Session:
                 new.scene.clear_highlight()
                 self._update(new.q, matrices=True)
             self._set_follower_controls()
+            if self.shared is not None:
+                new.scene.target.visible = bool(self.shared.ik.value) and not self.follower
+            if old is not None:
+                frame_camera(self.client, arm)
         self._notify(self._robot_callbacks)
         self.app.robot_changed(self, name)
 
@@ -478,14 +482,17 @@ class Session:
                 view.scene.set_target(robots.fk(view.arm, view.q)[-1])
                 self.status("Drag the gizmo at the tool: numeric IK (damped least squares) moves the joints.")
 
-    def _on_drag_start(self, event) -> None:
-        self._dragging = True
-
-    def _on_drag_end(self, event) -> None:
-        with self.lock:
-            self._dragging = False
-            view = self._need_view()
-            view.scene.set_target(robots.fk(view.arm, view.q)[-1])
+    def _on_target_event(self, event) -> None:
+        """viser drag phases: "start", "update", "end"; IK runs on every one of them."""
+        phase = getattr(event, "phase", "update")
+        if phase == "start":
+            self._dragging = True
+        self._on_target_update(event)
+        if phase == "end":
+            with self.lock:
+                self._dragging = False
+                view = self._need_view()
+                view.scene.set_target(robots.fk(view.arm, view.q)[-1])
 
     def _on_target_update(self, event) -> None:
         if self._syncing or self.follower:

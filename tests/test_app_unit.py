@@ -1,0 +1,327 @@
+"""The classroom app without a browser: CLI, HTTP, port-in-use, and the session math over raw viser clients.
+
+The in-process server is driven by :class:`tests.support.viser_wire.WireClient` (viser's own wire
+protocol), and the assertions compare what the session shows (slider values, frame poses,
+readouts) with independent computations (robots.fk, scipy rotations, the det J formula).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import robots
+from app import server as app_server
+from app import session as app_session
+from app.scene import quat_wxyz
+from tests.support.viser_wire import WireClient
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait(predicate, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.02)
+    raise TimeoutError("condition not met")
+
+
+@contextlib.contextmanager
+def _running(**kwargs):
+    port = _free_port()
+    app = app_server.start("127.0.0.1", port, **kwargs)
+    try:
+        yield app, f"http://127.0.0.1:{port}"
+    finally:
+        app.server.stop()
+
+
+@contextlib.contextmanager
+def _clients(url, count=1):
+    """``count`` raw clients connected in a background event loop; yields (loop, [WireClient])."""
+    loop = asyncio.new_event_loop()
+    stack = contextlib.AsyncExitStack()
+    import threading
+
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
+
+    async def open_all():
+        return [await stack.enter_async_context(WireClient.connect(url)) for _ in range(count)]
+
+    clients = asyncio.run_coroutine_threadsafe(open_all(), loop).result(30)
+    try:
+        yield loop, clients
+    finally:
+        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
+        loop.call_soon_threadsafe(loop.stop)
+        thread.join(5)
+
+
+def _run(loop, coro, timeout=30):
+    return asyncio.run_coroutine_threadsafe(coro, loop).result(timeout)
+
+
+# ------------------------------------------------------------------------------ command line
+def test_cli_help_lists_the_options():
+    out = subprocess.run([sys.executable, "-m", "app", "--help"], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0
+    for flag in ("--host", "--port", "--robot", "--presenter"):
+        assert flag in out.stdout
+
+
+def test_port_in_use_is_one_clear_line_and_exit_code_1():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        out = subprocess.run([sys.executable, "-m", "app", "--port", str(port)], cwd=REPO, capture_output=True,
+                             text=True, timeout=60)
+    assert out.returncode == 1
+    assert "Traceback" not in out.stderr + out.stdout
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "already in use" in lines[0] and str(port) in lines[0]
+
+
+def test_unknown_robot_is_a_clear_error():
+    out = subprocess.run([sys.executable, "-m", "app", "--robot", "r2d2", "--port", str(_free_port())], cwd=REPO,
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert "unknown robot 'r2d2'" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_subprocess_prints_url_serves_200_prints_token_and_stops_cleanly():
+    port = _free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port), "--presenter"], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = []
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not any(ln.startswith("presenter token:") for ln in lines):
+            lines.append(proc.stdout.readline().strip())
+        assert any(f"http://127.0.0.1:{port}/" in ln for ln in lines), lines
+        token = next(ln for ln in lines if ln.startswith("presenter token:")).split(":", 1)[1].strip()
+        assert len(token) >= 6
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as r:
+            assert r.status == 200
+        proc.send_signal(2)  # Ctrl-C
+        out, _ = proc.communicate(timeout=30)
+        assert proc.returncode == 0
+        assert "Traceback" not in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+# ------------------------------------------------------------------------------ pure helpers
+def test_quaternion_matches_scipy():
+    rng = np.random.default_rng(0)
+    for R in Rotation.random(200, random_state=rng):
+        w, x, y, z = quat_wxyz(R.as_matrix())
+        ref = R.as_quat()  # x, y, z, w
+        assert np.allclose(np.sign(w) * np.array([x, y, z, w]), np.sign(ref[3]) * ref, atol=1e-9)
+
+
+def test_readout_names_the_singularity():
+    arm = robots.load("ur5")
+    q = np.array([0.0, -1.2, 1.0, -1.4, 0.01, 0.0])
+    kin = robots.kinematics(arm, q)
+    text = app_session.format_readout(arm, kin, robots.singularities(arm, q))
+    assert "singular — wrist singularity: sin q5 = 0.01" in text
+    assert "det J = " in text and "m³" in text and "manipulability" in text
+    q[4] = 1.0
+    kin = robots.kinematics(arm, q)
+    text = app_session.format_readout(arm, kin, robots.singularities(arm, q))
+    assert "singular" not in text
+    # det J shown = a2 a3 s3 s5 (a2 c2 + a3 c23 + d5 s234), the published closed form
+    p = arm.parameters
+    det = p["a2"] * p["a3"] * math.sin(q[2]) * math.sin(q[4]) * (
+        p["a2"] * math.cos(q[1]) + p["a3"] * math.cos(q[1] + q[2]) + p["d5"] * math.sin(q[1] + q[2] + q[3]))
+    assert f"det J = {det:.4g} m³" in text
+
+
+def test_singular_highlight_wrist_draws_axes_of_joints_4_and_6():
+    arm = robots.load("ur5")
+    links, axes = app_session.singular_highlight(arm, "wrist")
+    assert axes == [3, 5] and links == [4, 5, 6]
+    links, axes = app_session.singular_highlight(arm, "elbow")
+    assert links == [2, 3] and axes == []
+    links, axes = app_session.singular_highlight(robots.load("planar2r"), "elbow")
+    assert links == [1, 2]
+
+
+# ------------------------------------------------------------------------------ live server
+def test_http_200_and_a_tab_gets_its_own_sliders_in_degrees():
+    with _running(robot="ur5") as (app, url):
+        with urllib.request.urlopen(url + "/", timeout=10) as r:
+            assert r.status == 200
+        with _clients(url) as (loop, (c,)):
+            _run(loop, c.wait_until(lambda cl: "q5 (wrist 2) [deg]" in cl.labels("GuiSliderMessage")))
+            labels = c.labels("GuiSliderMessage")
+            arm = robots.load("ur5")
+            assert [f"{lab} [deg]" for lab in arm.joint_labels] == labels[:6]
+            home_deg = [math.degrees(v) for v in arm.home]
+            values = [c.value_of(c.slider_uuid(f"{lab} [deg]")) for lab in arm.joint_labels]
+            assert np.allclose(values, home_deg, atol=1e-6)
+            _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
+            session = next(iter(app.sessions.values()))
+
+            # Moving q5 from the browser side: the session stores radians, poses every frame with fk.
+            _run(loop, c.set_value(c.slider_uuid("q5 (wrist 2) [deg]"), 1.0))
+            _wait(lambda: abs(session.q[4] - math.radians(1.0)) < 1e-12)
+            T = robots.fk(arm, session.q)
+            for i, h in enumerate(session.view.scene.frames):
+                assert np.allclose(h.position, T[i][:3, 3], atol=1e-12)
+                R = Rotation.from_quat(np.roll(h.wxyz, -1)).as_matrix()
+                assert np.allclose(R, T[i][:3, :3], atol=1e-9)
+            assert "singular — wrist singularity: sin q5 = 0.0175" in session.view.panels.readout.content
+
+            # set_pose (radians) moves the sliders (degrees) and clips to the joint limits.
+            session.set_pose([0.1, -1.0, 4.0, 0.0, 0.5, 0.0])
+            assert session.q[2] == pytest.approx(math.pi)  # elbow limit +-180 deg
+            _run(loop, c.wait_until(lambda cl: abs(cl.value_of(cl.slider_uuid("q3 (elbow) [deg]")) - 180.0) < 1e-9))
+            assert c.value_of(c.slider_uuid("q1 (shoulder pan) [deg]")) == pytest.approx(math.degrees(0.1))
+
+
+def test_robot_switch_buttons_overlays_and_ik_drag():
+    with _running(robot="ur5") as (app, url):
+        with _clients(url) as (loop, (c,)):
+            _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
+            s = next(iter(app.sessions.values()))
+            s.set_robot("planar2r")
+            assert s.robot.name == "planar2r" and s.q.shape == (2,)
+            _run(loop, c.wait_until(lambda cl: "q2 (elbow) [deg]" in cl.labels("GuiSliderMessage")))
+            s.on_button("zero")
+            assert np.allclose(s.q, 0.0)
+            assert "singular — elbow singularity: sin q2 = 0" in s.view.panels.readout.content
+            s.on_button("random")
+            lo = [s.robot.dh[i].limits[0] for i in s.robot.joint_rows]
+            hi = [s.robot.dh[i].limits[1] for i in s.robot.joint_rows]
+            assert np.all(s.q >= lo) and np.all(s.q <= hi)
+            s.on_button("home")
+            assert np.allclose(s.q, s.robot.home)
+
+            s.set_overlays(frames=False, labels=False, dh_row=2)
+            sc = s.view.scene
+            assert not any(h.visible for h in sc.axes) and not any(h.visible for h in sc.labels)
+            assert all(h.visible for h in sc.dh_overlays[1]) and not any(h.visible for h in sc.dh_overlays[0])
+            assert s.shared.show_frames.value is False and s.view.panels.dh_row.value == "row 2"
+            s.set_overlays(dh_row=None)
+            assert not any(h.visible for g in sc.dh_overlays for h in g)
+
+            # IK drag: the target pose of another configuration -> the session reaches it.
+            q_goal = np.array([0.7, 1.1])
+            T_goal = robots.fk(s.robot, q_goal)[-1]
+
+            class _Event:
+                class target:  # noqa: N801 - mimics viser's event.target handle
+                    wxyz = quat_wxyz(T_goal)
+                    position = T_goal[:3, 3]
+            s._on_target_update(_Event)
+            assert np.allclose(robots.fk(s.robot, s.q)[-1][:2, 3], T_goal[:2, 3], atol=1e-5)
+
+            s.highlight_links([1], (0, 255, 0))
+            assert all(tuple(h.color) == (0, 255, 0) for h in sc.parts[1])
+            s.clear_highlight()
+            assert all(tuple(h.color) == sc.base_colors[id(h)] for h in sc.parts[1])
+
+
+def test_callback_errors_go_to_the_status_line(caplog):
+    with _running(robot="planar2r") as (app, url):
+        with _clients(url) as (loop, (c,)):
+            _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
+            s = next(iter(app.sessions.values()))
+            s._guard(lambda: s.set_robot("no_such_robot"))()
+            assert "Error:" in s.shared.status.content
+            assert "Traceback" in caplog.text
+
+
+def test_background_work_is_delivered_and_times_out():
+    with _running(robot="planar2r") as (app, url):
+        with _clients(url) as (loop, (c,)):
+            _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
+            s = next(iter(app.sessions.values()))
+            got = []
+            s.run_in_background(lambda: 6 * 7, on_done=got.append, progress_text="working…").result(10)
+            _wait(lambda: got == [42])
+            errors = []
+            s.run_in_background(lambda: time.sleep(1.0), on_done=got.append, timeout_s=0.1, on_error=errors.append)
+            _wait(lambda: errors)
+            assert isinstance(errors[0], TimeoutError)
+            time.sleep(1.2)
+            assert got == [42]  # the late result is dropped
+
+
+def test_presenter_drives_followers_and_a_wrong_token_changes_nothing():
+    with _running(robot="ur5", presenter=True) as (app, url):
+        assert app.token
+        with _clients(url, 2) as (loop, (c1, c2)):
+            _wait(lambda: len(app.sessions) == 2 and all(s.ready for s in app.sessions.values()))
+            a, b = list(app.sessions.values())
+            assert a.follower and b.follower and all(sl.disabled for sl in a.view.panels.sliders)
+            app.try_presenter(a, "WRONG")
+            assert a.follower and app.presenter is None and "Wrong presenter token" in a.shared.status.content
+            # the browser path: typing the token into "Presenter token"
+            uuid_a = next(m["uuid"] for m in c1.elements("GuiTextMessage") if m["props"]["label"] == "Presenter token")
+            if a.shared.token._impl.uuid != uuid_a:  # which session is raw client c1?
+                a, b = b, a
+            _run(loop, c1.set_value(uuid_a, app.token))
+            _wait(lambda: app.presenter is a)
+            assert not a.follower and not any(sl.disabled for sl in a.view.panels.sliders)
+            assert b.follower and all(sl.disabled for sl in b.view.panels.sliders)
+            a.set_pose([0.3, -1.0, 1.2, -1.5, 0.8, 0.2])
+            assert np.allclose(b.q, a.q)
+            _run(loop, c2.wait_until(lambda cl: abs(cl.value_of(cl.slider_uuid("q1 (shoulder pan) [deg]"))
+                                                    - math.degrees(0.3)) < 1e-6))
+            b.on_slider(0, 50.0)  # a follower's own slider events are ignored
+            assert np.allclose(b.q, a.q)
+            a.set_robot("planar2r")
+            assert b.robot.name == "planar2r" and np.allclose(b.q, a.q)
+
+
+def test_a_failing_extra_view_shows_an_error_tab(tmp_path, monkeypatch):
+    pkg = tmp_path / "broken_views"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "bad_view.py").write_text(textwrap.dedent("""
+        def build(session):
+            raise RuntimeError("boom in build")
+    """))
+    (pkg / "good_view.py").write_text(textwrap.dedent("""
+        def build(session):
+            tab = session.add_tab("Good")
+            with tab:
+                session.gui.add_markdown("hello from a view")
+            session.on_pose(lambda s: setattr(s, "_seen_q", s.q))
+    """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(app_server, "EXTRA_VIEWS", ("broken_views.bad_view", "broken_views.good_view"))
+    with _running(robot="planar2r") as (app, url):
+        with _clients(url) as (loop, (c,)):
+            _run(loop, c.wait_until(lambda cl: any("boom in build" in m["props"].get("_markdown", "")
+                                                   for m in cl.elements("GuiMarkdownMessage"))))
+            _run(loop, c.wait_until(lambda cl: any("hello from a view" in m["props"].get("_markdown", "")
+                                                   for m in cl.elements("GuiMarkdownMessage"))))
+            s = next(iter(app.sessions.values()))
+            s.set_pose([0.2, 0.3])
+            assert np.allclose(s._seen_q, [0.2, 0.3])
