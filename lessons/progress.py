@@ -3,7 +3,7 @@
 One file per student in a data folder (default ``var/progress/`` under the working directory).
 A write never loses the previous state: the new content goes to a temporary file in the same
 folder, is flushed and fsynced, the current file becomes the ``.bak`` copy and the temporary
-file is moved into place with ``os.replace``.  Each file carries a SHA-256 checksum of its
+file is moved into place with ``os.replace`` (so the file is never missing or half written).  Each file carries a SHA-256 checksum of its
 content, so a truncated or edited file is detected on load: the last good state (the ``.bak``)
 is used, the bad file is kept as ``.corrupt`` for inspection, and the problem is reported in
 :attr:`Progress.problem`; nothing is silently reset.
@@ -26,6 +26,7 @@ import json
 import logging
 import os
 import re
+import shutil
 import threading
 import uuid
 from dataclasses import dataclass, field, replace
@@ -160,18 +161,25 @@ class ProgressStore:
                    "seen": {k: list(v) for k, v in sorted(progress.seen.items())}, "solved": sorted(progress.solved)}
         data = json.dumps({"payload": payload, "checksum": _checksum(payload)}, indent=1, sort_keys=True).encode("utf-8")
         tmp = main.with_name(f".{main.name}.{uuid.uuid4().hex[:8]}.tmp")
+        link = main.with_name(f".{main.name}.{uuid.uuid4().hex[:8]}.bak.tmp")
         try:
             with open(tmp, "wb") as fh:
                 fh.write(data)
                 fh.flush()
                 os.fsync(fh.fileno())
             if main.exists() and self._read(main, progress.student)[0] is not None:
-                os.replace(main, bak)  # keep the last good copy
+                # keep the last good copy as .bak; main itself is never missing
+                try:
+                    os.link(main, link)
+                except OSError:
+                    shutil.copyfile(main, link)
+                os.replace(link, bak)
             os.replace(tmp, main)
             self._fsync_dir()
         finally:
-            if tmp.exists():
-                tmp.unlink()
+            for leftover in (tmp, link):
+                if leftover.exists():
+                    leftover.unlink()
 
     def _fsync_dir(self) -> None:
         try:
