@@ -278,3 +278,74 @@ def test_exercise_errors_and_cli(tmp_path, capsys):
 def test_render_escapes_html():
     html = to_html("<script>alert(1)</script> and $x^2$")
     assert "<script>" not in html and "<math" in html
+
+
+# -- the Lessons tab, driven over viser's wire protocol -------------------------------------------
+
+def test_lessons_tab_end_to_end(tmp_path, monkeypatch):
+    import asyncio
+    import contextlib
+    import socket
+    import threading
+    import time
+
+    from app import lesson_view
+    from app import server as app_server
+    from tests.support.viser_wire import WireClient
+
+    monkeypatch.setenv("DH_PROGRESS_DIR", str(tmp_path / "progress"))
+    lesson_view._store.cache_clear()
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+
+    def wait(predicate, timeout=60.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            time.sleep(0.05)
+        raise TimeoutError("condition not met")
+
+    app = app_server.start("127.0.0.1", port, robot="planar2r")
+    loop = asyncio.new_event_loop()
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
+    stack = contextlib.AsyncExitStack()
+    run = lambda coro, t=60: asyncio.run_coroutine_threadsafe(coro, loop).result(t)  # noqa: E731
+    try:
+        c = run(stack.enter_async_context(WireClient.connect(f"http://127.0.0.1:{port}")))
+        wait(lambda: app.sessions and next(iter(app.sessions.values())).ready)
+        s = next(iter(app.sessions.values()))
+        run(c.wait_until(lambda cl: "Next" in cl.labels("GuiButtonMessage"), timeout=60))
+        assert s.robot.name == "planar2r"  # opening the tab does not move the robot
+        htmls = lambda: " ".join(m["props"].get("content", "") for m in c.elements("GuiHtmlMessage"))  # noqa: E731
+        assert "Four numbers per link" in htmls() and "<math" in htmls()
+        # step 2 of lesson 1: the UR5, the general A matrix exercise
+        run(c.click(c.uuid_of("Next", "GuiButtonMessage")))
+        wait(lambda: s.robot.name == "ur5")
+        run(c.wait_until(lambda cl: "The general A matrix" in htmls()))
+        answer = c.uuid_of("Answer", "GuiTextMessage")
+        run(c.set_value(answer, "[[cos(theta), -sin(theta)*cos(alpha), sin(theta)*sin(alpha), a*cos(theta)],"
+                                " [sin(theta), cos(theta)*cos(alpha), -cos(theta)*sin(alpha), a*sin(theta)],"
+                                " [0, sin(alpha), cos(alpha), d], [0, 0, 0, 1]]"))
+        run(c.click(c.uuid_of("Check", "GuiButtonMessage")))
+        run(c.wait_until(lambda cl: "Correct." in htmls(), timeout=60))
+        # a wrong answer names the wrong entry
+        run(c.set_value(answer, "[[cos(theta), -sin(theta)*cos(alpha), sin(theta)*sin(alpha), a*cos(theta)],"
+                                " [sin(theta), cos(theta)*cos(alpha), cos(theta)*sin(alpha), a*sin(theta)],"
+                                " [0, sin(alpha), cos(alpha), d], [0, 0, 0, 1]]"))
+        run(c.click(c.uuid_of("Check", "GuiButtonMessage")))
+        run(c.wait_until(lambda cl: "row 2, column 3 (wrong sign)" in htmls(), timeout=60))
+        # progress was saved for this browser tab
+        wait(lambda: any((tmp_path / "progress").glob("browser-*.json")))
+        from lessons import ProgressStore
+
+        p = ProgressStore(tmp_path / "progress").load(f"browser-{s.client.client_id}")
+        wait(lambda: "dh_general_matrix" in ProgressStore(tmp_path / "progress").load(f"browser-{s.client.client_id}").solved)
+        assert 1 in p.seen["01_dh_ur5"]
+    finally:
+        run(stack.aclose())
+        loop.call_soon_threadsafe(loop.stop)
+        thread.join(5)
+        app.server.stop()
