@@ -195,9 +195,10 @@ class Formula:
                     return sp.E
                 symbols[node.value] = sp.Symbol(node.value, real=True)
                 return symbols[node.value]
-            if k == "list":
-                rows = [build(a) for a in node.args]
-                return sp.Matrix(rows)
+            if k == "list":  # [[a, b], [c, d]] is 2 x 2; [a, b] is a column
+                if all(a.kind == "list" for a in node.args):
+                    return sp.Matrix([[build(e) for e in row.args] for row in node.args])
+                return sp.Matrix([build(a) for a in node.args])
             vals = [build(a) for a in node.args]
             if k == "neg":
                 return -vals[0]
@@ -207,7 +208,15 @@ class Formula:
                 fn = {"abs": sp.Abs, "log": sp.log, "exp": sp.exp, "sqrt": sp.sqrt}.get(node.value)
                 return (fn or getattr(sp, node.value))(*vals)
             a, b = vals
-            return {"+": a + b, "-": a - b, "*": a * b, "/": a / b}.get(k) if k != "**" else a**b
+            if k == "+":
+                return a + b
+            if k == "-":
+                return a - b
+            if k == "*":
+                return a * b
+            if k == "/":
+                return a / b
+            return a**b
 
         return build(self)
 
@@ -266,16 +275,20 @@ def parse(
     except (ValueError, RecursionError, MemoryError):
         raise FormulaError("this is not a formula I can read") from None
     counter = [0]
-    return _convert(tree.body, names, allow_matrix, limits, counter, 0, matrix_level=0)
+    formula = _convert(tree.body, names, allow_matrix, limits, counter, 0, matrix_level=0, list_slot=True)
+    if _power_growth(formula) > limits.max_exponent:
+        raise FormulaError(f"powers of powers grow too large (the exponents multiply to more than {limits.max_exponent:g})")
+    return formula
 
 
-def _convert(node: ast.AST, names, allow_matrix: bool, limits: Limits, counter: list[int], depth: int, matrix_level: int) -> Formula:
+def _convert(node: ast.AST, names, allow_matrix: bool, limits: Limits, counter: list[int], depth: int, matrix_level: int,
+             list_slot: bool = False) -> Formula:
     counter[0] += 1
     if counter[0] > limits.max_nodes:
         raise FormulaError(f"the formula is too large (more than {limits.max_nodes} parts)")
     if depth > limits.max_depth:
         raise FormulaError(f"the input is nested too deeply (more than {limits.max_depth} levels)")
-    rec = lambda n, ml=matrix_level: _convert(n, names, allow_matrix, limits, counter, depth + 1, ml)  # noqa: E731
+    rec = lambda n, ml=matrix_level, slot=False: _convert(n, names, allow_matrix, limits, counter, depth + 1, ml, slot)  # noqa: E731
 
     if isinstance(node, ast.Constant):
         v = node.value
@@ -333,7 +346,15 @@ def _convert(node: ast.AST, names, allow_matrix: bool, limits: Limits, counter: 
             raise FormulaError("matrices are written as [[a, b], [c, d]]: one level of nesting only")
         if not node.elts:
             raise FormulaError("an empty list is not a matrix")
-        return Formula("list", None, tuple(rec(e, matrix_level + 1) for e in node.elts))
+        if not list_slot:
+            raise FormulaError("a matrix must be written whole, [[a, b], [c, d]], not inside a formula (put factors into the entries)")
+        items = tuple(rec(e, matrix_level + 1, True) for e in node.elts)
+        rows = [item.kind == "list" for item in items]
+        if any(rows) and not all(rows):
+            raise FormulaError("a mix of entries and rows: write a matrix as [[a, b], [c, d]]")
+        if all(rows) and len({len(item.args) for item in items}) != 1:
+            raise FormulaError("the rows of the matrix have different lengths")
+        return Formula("list", None, items)
     if isinstance(node, ast.Attribute):
         raise FormulaError("attribute access (a.b) is not allowed")
     if isinstance(node, ast.BinOp):
@@ -341,6 +362,14 @@ def _convert(node: ast.AST, names, allow_matrix: bool, limits: Limits, counter: 
     if isinstance(node, (ast.Compare, ast.BoolOp)):
         raise FormulaError("comparisons and logic are not allowed: write a formula")
     raise FormulaError(f"{type(node).__name__.lower()} is not allowed in a formula")
+
+
+def _power_growth(f: Formula) -> float:
+    """How much nested constant powers multiply exponents: (x**8)**8 -> 64 (sympy expands these)."""
+    if f.kind == "**":
+        k = _constant_value(f.args[1])
+        return (abs(k) if k is not None else 1.0) * max(1.0, _power_growth(f.args[0]))
+    return max((_power_growth(a) for a in f.args), default=1.0)
 
 
 def _constant_value(f: Formula) -> float | None:
