@@ -45,6 +45,9 @@ _STYLE = "font-size:0.9em; line-height:1.45; overflow-x:auto; max-width:100%;"
 @lru_cache(maxsize=1)
 def _content():
     """Lessons and exercises, loaded once per server (validated; broken lessons included)."""
+    from lessons.check import warm_up
+
+    warm_up()  # the symbolic checker's worker process starts while the first student reads
     library = load_library()
     return library, tuple(load_lessons(library=library))
 

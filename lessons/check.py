@@ -217,7 +217,7 @@ class _Evaluator:
             args = [mpmath.mpf(a) for a in args]
         try:
             v = complex(f(*args))
-        except (ArithmeticError, ValueError, TypeError, OverflowError, AttributeError, RecursionError):
+        except Exception:  # noqa: BLE001 - domain errors, overflow, a function lambdify cannot map
             return None
         if not (math.isfinite(v.real) and math.isfinite(v.imag)) or abs(v) > 1e250:
             return None
@@ -381,6 +381,13 @@ class _WorkerPool:
 
 
 _POOL = _WorkerPool()
+
+
+def warm_up() -> None:
+    """Start one symbolic worker now (in the background), so the first check does not wait for it."""
+    import threading
+
+    threading.Thread(target=lambda: _POOL.run([__import__("sympy").Symbol("x") - 1], 30.0), daemon=True).start()
 
 
 def symbolic_zero(diffs: list, timeout_s: float) -> list[bool] | None:
@@ -587,8 +594,8 @@ def _as_matrix(value):
 
     if isinstance(value, sp.MatrixBase):
         return sp.Matrix(value), False
-    if isinstance(value, (list, tuple)):
-        return sp.Matrix(value), False
+    if isinstance(value, (list, tuple)) or hasattr(value, "tolist") and getattr(value, "ndim", 0) >= 1:
+        return sp.Matrix(value.tolist() if hasattr(value, "tolist") else value), False
     return sp.Matrix([[sp.sympify(value)]]), True
 
 
