@@ -1,0 +1,211 @@
+"""A full classroom on one 2-core machine: 60 raw websocket clients speaking viser's protocol.
+
+No browsers: :mod:`tests.support.wire_load` opens the connections and times what arrives.  These
+tests assert *delivery* (every update reaches every tab) and *memory* (bounded, reused after the
+tabs leave), never a latency: the lag percentiles are in ``benchmarks/bench_classroom.py``.
+
+Also here: heavy work runs off the event loop -- a background job that times out says so in its
+tab while the other tabs keep moving, and a tab that leaves mid-job receives nothing afterwards.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+from tests.support import wire_load  # noqa: E402
+from tests.support.app_process import running_app  # noqa: E402
+
+pytest.importorskip("zstandard")
+
+CLASS_SIZE = 60
+MIN_INDIVIDUAL = 0.5
+"""Each tab must see at least this share of the updates individually (the rest superseded)."""
+
+
+async def _leave_and_settle(pid: int, baseline: float, *, timeout: float = 15.0) -> float:
+    """RSS of ``pid`` once it stops falling after the clients left (or after ``timeout``)."""
+    deadline = time.monotonic() + timeout
+    last = wire_load.rss_mb(pid)
+    while time.monotonic() < deadline:
+        await asyncio.sleep(1.0)
+        now = wire_load.rss_mb(pid)
+        if now >= last - 0.5 or now <= baseline:
+            return now
+        last = now
+    return wire_load.rss_mb(pid)
+
+
+@pytest.mark.slow
+def test_presenter_classroom_every_follower_receives_every_update_and_memory_is_reused():
+    """60 followers, the instructor moves q1 at 30 Hz: each follower's q1 slider shows every value.
+
+    Memory: one warm-up tab first (the meshes load on first use), then two full classrooms in a
+    row.  After the first class leaves, its memory is handed back or reused: the second class
+    must not push the server above the first class's peak (plus 10 % of the class's growth), and
+    RSS after both leave stays within half the class's growth of the warm baseline.
+    """
+
+    async def scenario(app) -> dict:
+        pid = app.process.pid
+        async with wire_load.TimedClient.connect(app.url) as warm:
+            await wire_load.wait_sliders(warm, 6, timeout=60.0)
+        await asyncio.sleep(1.0)
+        baseline = wire_load.rss_mb(pid)
+        peaks, results = [], []
+        for _ in range(2):
+            async with contextlib.AsyncExitStack() as stack:
+                clients = await wire_load.connect_many(stack, app.url, CLASS_SIZE + 1)
+                result = await wire_load.presenter_classroom(app.url, app.token, clients=clients,
+                                                             rate_hz=30.0, updates=45, settle_s=30.0)
+                results.append(result)
+                peaks.append(wire_load.rss_mb(pid))
+            after = await _leave_and_settle(pid, baseline)
+        return {"baseline": baseline, "peaks": peaks, "after": after, "results": results}
+
+    with running_app(presenter=True) as app:
+        out = asyncio.run(scenario(app))
+        log = app.log()
+    memory = {k: out[k] for k in ("baseline", "peaks", "after")}
+    for result in out["results"]:
+        assert result.followers == CLASS_SIZE and result.pairs == CLASS_SIZE * 45
+        assert not result.not_final and not result.out_of_order, result.summary()
+        # viser may coalesce a value superseded within its 1/60 s window (see ClassroomResult); a
+        # server that keeps up with 30 Hz still shows each follower nearly every value.
+        assert result.min_fraction() >= MIN_INDIVIDUAL, f"{result.summary()}; RSS MB {memory}"
+    growth = out["peaks"][0] - out["baseline"]
+    assert growth > 0, out
+    assert out["peaks"][1] <= out["peaks"][0] + 0.1 * growth, f"second class grew memory further: {out}"
+    assert out["after"] <= out["baseline"] + 0.5 * growth, f"memory not released after the class left: {out}"
+    assert "Traceback" not in log, log[-3000:]
+
+
+@pytest.mark.slow
+def test_per_tab_classroom_every_tab_moves_its_own_arm_while_one_derives():
+    """Default mode: 60 tabs each move their own q1 at 10 Hz while tab 0 starts the symbolic
+    det J derivation (heavy sympy work): every tab's every move comes back as a new pose of its
+    own DH frame 1 (q1 read back from the quaternion), and tab 0's own moves are answered too."""
+
+    async def scenario(app):
+        async with contextlib.AsyncExitStack() as stack:
+            clients = await wire_load.connect_many(stack, app.url, CLASS_SIZE)
+            return await wire_load.per_tab_classroom(app.url, clients=clients, rate_hz=10.0, updates=20,
+                                                     heavy_button="Derive det J (symbolic)", settle_s=30.0)
+
+    with running_app() as app:
+        result = asyncio.run(scenario(app))
+        log = app.log()
+    assert result.followers == CLASS_SIZE and len(result.sent) == CLASS_SIZE * 20
+    assert not result.not_final and not result.out_of_order, result.summary()
+    assert result.min_fraction() >= MIN_INDIVIDUAL, result.summary()
+    assert "Traceback" not in log, log[-3000:]
+
+
+# ---------------------------------------------------------------------- in-process: the session API
+@pytest.fixture
+def live_app():
+    """The app in this process on a free loopback port (so the test can reach its sessions)."""
+    from app.server import start
+
+    app = start("127.0.0.1", 0, "planar2r")
+    try:
+        yield app, f"http://127.0.0.1:{app.server.get_port()}"
+    finally:
+        app.executor.shutdown(wait=False, cancel_futures=True)
+        app.server.stop()
+
+
+async def _wait_session(app, count: int, timeout: float = 20.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with app.lock:
+            ready = [s for s in app.sessions.values() if s.view is not None and s.shared is not None]
+        if len(ready) >= count:
+            return ready
+        await asyncio.sleep(0.05)
+    raise TimeoutError(f"{count} sessions not built within {timeout} s")
+
+
+def test_background_job_that_times_out_says_so_and_other_tabs_keep_flowing(live_app):
+    app, url = live_app
+    release = threading.Event()
+    delivered = []
+
+    async def scenario():
+        async with wire_load.TimedClient.connect(url) as slow_tab, wire_load.TimedClient.connect(url) as other:
+            await wire_load.wait_sliders(slow_tab, 2)
+            await wire_load.wait_sliders(other, 2)
+            sessions = await _wait_session(app, 2)
+            slow = next(s for s in sessions if s.client.client_id != _client_id_of(app, other, sessions))
+            # Fill both worker threads with work that outlives its 0.2 s time bound.
+            for _ in range(2):
+                slow.run_in_background(lambda: release.wait(10.0), on_done=delivered.append, timeout_s=0.2,
+                                       progress_text="Deriving det J…")
+            status_uuid = slow.shared.status._impl.uuid
+            await slow_tab.wait_until(lambda c: "Timed out" in str(c.gui[status_uuid]["props"].get("content", "")),
+                                      timeout=10.0)
+            text = str(slow_tab.gui[status_uuid]["props"]["content"])
+            # Meanwhile the other tab moves its arm: every move comes back as a new frame-1 pose.
+            result = await wire_load.per_tab_classroom(url, clients=[other], rate_hz=20.0, updates=10,
+                                                       node="/robots/planar2r/frame1", settle_s=10.0)
+            release.set()
+            return text, result
+
+    text, result = asyncio.run(scenario())
+    assert "Timed out" in text and "gave up after 0.2 s" in text, text
+    assert not result.not_final and not result.out_of_order, result.summary()
+    assert result.min_fraction() >= MIN_INDIVIDUAL, result.summary()
+    time.sleep(0.3)
+    assert delivered == [], "a timed-out job must not deliver its late result"
+
+
+def _client_id_of(app, wire_client, sessions) -> int:
+    """Which session belongs to ``wire_client``: the one whose slider uuids this client received."""
+    for s in sessions:
+        uuids = {h._impl.uuid for h in s.view.panels.sliders}
+        if uuids & set(wire_client.gui):
+            return s.client.client_id
+    raise LookupError("no session owns this client's sliders")
+
+
+def test_tab_that_leaves_mid_job_receives_nothing_afterwards(live_app):
+    app, url = live_app
+    started, release = threading.Event(), threading.Event()
+    calls = []
+
+    def job():
+        started.set()
+        release.wait(10.0)
+        return 42
+
+    async def scenario():
+        async with wire_load.TimedClient.connect(url) as tab:
+            await wire_load.wait_sliders(tab, 2)
+            (session,) = await _wait_session(app, 1)
+            fut = session.run_in_background(job, on_done=calls.append, timeout_s=30.0, progress_text="Deriving…")
+            assert started.wait(5.0)
+        deadline = time.monotonic() + 10.0
+        while app.sessions and time.monotonic() < deadline:
+            await asyncio.sleep(0.05)
+        return session, fut
+
+    session, fut = asyncio.run(scenario())
+    assert not app.sessions and session.closed
+    release.set()
+    assert fut.result(timeout=5.0) == 42  # the thread finishes its work...
+    time.sleep(0.2)
+    assert calls == []  # ...but the closed tab is handed nothing
+    # A queued job of a closed tab does not even start.
+    ran = []
+    session.run_in_background(lambda: ran.append(1), on_done=calls.append, timeout_s=5.0).result(timeout=5.0)
+    assert ran == [] and calls == []
