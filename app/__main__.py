@@ -1,4 +1,5 @@
-"""Command line: ``python -m app [--host 127.0.0.1] [--port 8080] [--robot ur5] [--presenter]``."""
+"""Command line: ``python -m app [--host 127.0.0.1] [--port 8080] [--robot ur5] [--presenter]``;
+``python -m app export --robot ur5 --out DIR`` writes a static page (see :mod:`app.export`)."""
 
 from __future__ import annotations
 
@@ -28,10 +29,30 @@ def _is_loopback(host: str) -> bool:
         return False
 
 
+class _OneLineClientErrors(logging.Filter):
+    """A tab that sends a malformed websocket message is dropped by viser; say so in one line
+    instead of the websockets library's traceback (the server keeps serving everyone else)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.exc_info and record.getMessage() == "connection handler failed":
+            exc = record.exc_info[1]
+            record.msg, record.args = "dropped a websocket client after a malformed message (%s: %s)", (
+                type(exc).__name__, exc)
+            record.exc_info, record.exc_text = None, None
+            record.levelno, record.levelname = logging.WARNING, "WARNING"
+        return True
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["export"]:  # python -m app export --robot ur5 --out DIR
+        from .export import main as export_main  # noqa: PLC0415
+
+        return export_main(argv[1:])
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("websockets").setLevel(logging.WARNING)
+    logging.getLogger("websockets.server").addFilter(_OneLineClientErrors())
     from .server import PortInUse, start  # noqa: PLC0415  (viser is heavy: after --help)
 
     if not _is_loopback(args.host):
