@@ -7,6 +7,7 @@ Every ratio is against a baseline measured in the same run on the same machine:
   (an ``np.array`` per A_i, ``@``, ``np.cross``, ``np.linalg.det``), checked to give the same numbers;
 - ``robots.kinematics_batch`` on 10 000 configurations (plus a stacked det) vs per-call, per configuration;
 - ``import robots`` in a fresh interpreter vs ``import numpy`` (robots needs numpy anyway);
+- the UR5 meshes: first ``robots.urdf.visual_meshes`` call vs yourdfpy loading the same URDF with meshes;
 - Robotics Toolbox for Python ``jacob0`` on the same DH table, if it can be imported (here or by the
   interpreter named in ``$RTB_PYTHON``); it is not a project dependency.
 """
@@ -135,6 +136,45 @@ def bench_import() -> list[Row]:
                 f"baseline: import numpy; target < 0.5 s; heavy modules loaded: {heavy}")]
 
 
+MESH_SCRIPT = r"""
+import sys, time, json
+sys.path.insert(0, sys.argv[1])
+t0 = time.perf_counter()
+import robots, robots.urdf, trimesh, yourdfpy
+arm = robots.load("ur5")
+t1 = time.perf_counter()
+if sys.argv[2] == "ours":
+    parts = robots.urdf.visual_meshes(arm)
+    t2 = time.perf_counter()
+    robots.urdf.visual_meshes(arm)
+    t3 = time.perf_counter()
+    print(json.dumps({"imports": t1 - t0, "first": t2 - t1, "cached": t3 - t2,
+                      "parts": len(parts), "faces": sum(len(p.mesh.faces) for p in parts)}))
+else:
+    yourdfpy.URDF.load(str(arm.visual.urdf), load_meshes=True, build_scene_graph=True,
+                       filename_handler=lambda fname: str(arm.visual.urdf.parent / fname))
+    print(json.dumps({"first": time.perf_counter() - t1}))
+"""
+
+
+def bench_meshes() -> list[Row]:
+    import json
+
+    def once(mode: str) -> dict:
+        out = subprocess.run([sys.executable, "-c", MESH_SCRIPT, str(ROOT), mode], capture_output=True, text=True, check=True)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    runs = [once("ours") for _ in range(3)]
+    r = min(runs, key=lambda x: x["first"])
+    base = min(once("yourdfpy")["first"] for _ in range(3))
+    return [
+        row("UR5 visual_meshes, first call (fresh interpreter)", r["first"], "s", base, r["first"] / base,
+            f"{r['parts']} parts, {r['faces']} faces; baseline: yourdfpy.URDF.load(load_meshes=True), fresh interpreter; "
+            f"importing robots.urdf + trimesh + yourdfpy took {r['imports']:.2f} s before either"),
+        row("UR5 visual_meshes, cached call", r["cached"] * 1e6, "us", None, None, "loaded once per process"),
+    ]
+
+
 RTB_SCRIPT = r"""
 import sys, time, json
 sys.path.insert(0, sys.argv[1])
@@ -183,7 +223,7 @@ def run() -> list[Row]:
     arm = robots.load("ur5")
     Q = np.random.default_rng(2026).uniform(-np.pi, np.pi, (10_000, arm.n))
     per_call, t_ours = bench_per_call(arm, Q)
-    return per_call + bench_batch(arm, Q, t_ours) + bench_import() + bench_rtb()
+    return per_call + bench_batch(arm, Q, t_ours) + bench_import() + bench_meshes() + bench_rtb()
 
 
 if __name__ == "__main__":
