@@ -245,3 +245,14 @@ def test_wrong_q_is_refused(ur5):
         robots.jacobian(ur5, ["a"] * 6)
     with pytest.raises(ValueError):
         robots.kinematics_batch(ur5, np.zeros((3, 5)))
+
+
+def test_importing_robots_loads_no_heavy_or_ui_module():
+    import subprocess
+    import sys
+
+    code = ("import sys, robots; print(sorted(m for m in ('sympy', 'trimesh', 'yourdfpy', 'scipy', 'viser', 'lessons', 'app')"
+            " if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parents[1])
+    assert out.stdout.strip() == "[]"
