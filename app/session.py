@@ -439,6 +439,9 @@ class Session:
             return
         with self.lock:
             view = self._need_view()
+            # viser runs each update callback on a thread pool, so an older move can reach this
+            # lock after a newer one: apply the slider's latest value, never the stale argument.
+            value = view.panels.sliders[k].value
             q = view.q.copy()
             q[k] = _from_display(view.arm, k, value)
             self._update(q)
