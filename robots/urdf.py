@@ -25,6 +25,7 @@ True
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -206,9 +207,14 @@ def frame_of_link(arm: Robot, link: str) -> int:
 def visual_meshes(arm: Robot) -> tuple[MeshPart, ...]:
     """Every visual mesh of the URDF as a :class:`MeshPart` on its DH frame (loaded once, cached).
 
-    The offsets are computed at the home configuration; they are the same at every q.
+    The offsets are computed at the home configuration; they are the same at every q.  The parts
+    are shared by every caller: treat the meshes as read-only.
     """
-    return _visual_meshes(arm)
+    with _LOCK:  # two browser tabs connecting at once still load the files once
+        return _visual_meshes(arm)
+
+
+_LOCK = threading.Lock()
 
 
 @lru_cache(maxsize=None)
