@@ -17,6 +17,9 @@ import numpy as np
 import robots
 
 __all__ = [
+    "A_title",
+    "J_title",
+    "T_title",
     "det_unit",
     "dh_table_html",
     "matrix_html",
@@ -32,9 +35,33 @@ _MATH_STYLE = " style=\"font-family: 'DejaVu Math TeX Gyre', 'STIX Two Math', 'L
 
 
 def wrap(title: str, body: str) -> str:
-    """A small titled block for ``gui.add_html`` (the title is plain text, escaped)."""
-    head = f"<div style='font-weight:600;margin:4px 0 2px 0'>{html.escape(title)}</div>" if title else ""
+    """A small titled block for ``gui.add_html`` (a plain-text title is escaped; a title that is
+    already HTML, from :func:`A_title` and friends, is kept)."""
+    if title and not title.startswith("<"):
+        title = html.escape(title)
+    head = f"<div style='font-weight:600;margin:4px 0 2px 0'>{title}</div>" if title else ""
     return f"<div style='{_STYLE}'>{head}{body}</div>"
+
+
+def _inline(mathml: str, note: str) -> str:
+    return (f"<span><math{_MATH_STYLE}>{mathml}</math>"
+            + (f" <span style='font-weight:400'>({html.escape(note)})</span>" if note else "") + "</span>")
+
+
+def A_title(i: int, note: str = "") -> str:
+    """Title "A_i (note)" with a MathML subscript."""
+    return _inline(f"<msub><mi>A</mi><mn>{i}</mn></msub>", note)
+
+
+def T_title(n: int, note: str = "") -> str:
+    """Title "T_0^n (note)"."""
+    return _inline(f"<msubsup><mi>T</mi><mn>0</mn><mn>{n}</mn></msubsup>", note)
+
+
+def J_title(n: int, note: str = "") -> str:
+    """Title "J (note; rows [v; omega], base frame, at o_n)"."""
+    extra = f"{note}; rows [v; ω], base frame, reference point o{n}" if note else ""
+    return _inline("<mi>J</mi>", extra)
 
 
 def _fmt(x: float, digits: int) -> str:

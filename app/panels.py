@@ -6,7 +6,8 @@ Layout, top to bottom (labels are what the browser tests look for):
     status line
     Joints (folder): one slider per joint "q5 (wrist 2) [deg]", buttons Home / Zero / Random,
                      checkbox "Drag end effector (IK)"
-    readout: "det J = ... · manipulability = ..." and "singular — wrist singularity: sin q5 = 0.01"
+    Singularity (folder): "det J = ... · manipulability = ..." and either
+                     "singular — wrist singularity: sin q5 = 0.01" or "regular pose · closest factor: ..."
     tabs: Jacobian | Matrices | View | (lesson / dynamics tabs)
       Jacobian: numeric J, "Jump to <kind> singularity" buttons, "Derive det J (symbolic)"
       Matrices: DH table, dropdown "Matrix A_i" (A_1..A_N), numeric A_i and T_0^N,
@@ -95,7 +96,7 @@ def build_shared_panels(session: "Session", *, presenter_mode: bool) -> SharedPa
         rnd = gui.add_button("Random", order=1002)
         ik = gui.add_checkbox("Drag end effector (IK)", False, order=1003,
                               hint="Show a gizmo at the tool; dragging it solves inverse kinematics")
-    readout_slot = gui.add_folder("det J", expand_by_default=True)
+    readout_slot = gui.add_folder("Singularity", expand_by_default=True)
     tabs = gui.add_tab_group()
     jac_tab = tabs.add_tab("Jacobian")
     mat_tab = tabs.add_tab("Matrices")
@@ -229,9 +230,9 @@ def _show_symbolic(p: RobotPanels, arm: robots.Robot) -> None:
     A, T, J = p.symbolic
     row = p.selected_row()
     N = len(arm.dh)
-    p.symbolic_A.content = mathview.wrap(f"A_{row} (symbolic)", A[row - 1])
-    p.symbolic_T.content = mathview.wrap(f"T_0^{N} (symbolic)", T)
-    p.symbolic_J.content = mathview.wrap("J (symbolic)", J)
+    p.symbolic_A.content = mathview.wrap(mathview.A_title(row, "symbolic"), A[row - 1])
+    p.symbolic_T.content = mathview.wrap(mathview.T_title(N, "symbolic"), T)
+    p.symbolic_J.content = mathview.wrap(mathview.J_title(N, "symbolic"), J)
 
 
 def show_robot_panels(p: RobotPanels, visible: bool) -> None:

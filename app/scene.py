@@ -26,7 +26,7 @@ import numpy as np
 
 import robots
 
-__all__ = ["RobotScene", "build_robot_scene", "frame_camera", "quat_wxyz", "reach"]
+__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "quat_wxyz", "reach"]
 
 log = logging.getLogger(__name__)
 
@@ -120,15 +120,27 @@ class RobotScene:
     frame_visible: bool = True
     label_visible: bool = True
     mesh_visible: bool = True
+    _sent: list = field(default_factory=list)
+    """The last pose sent per frame (12 floats), to skip unchanged frames."""
 
-    def set_frames(self, T: np.ndarray) -> None:
-        """Pose the N moving frame nodes: T is (N + 1, 4, 4) from robots.fk (caller batches)."""
-        frames = self.frames
+    def __post_init__(self) -> None:
+        self._sent = [None] * len(self.frames)
+
+    def set_frames(self, T) -> None:
+        """Pose the N moving frame nodes: T is (N + 1, 4, 4) from robots.fk, nested lists or an array
+        (the caller batches).  A frame whose pose did not change is skipped: moving joint k re-sends
+        only frames k..N (viser's own setters cost ~30 us each, mostly a numpy allclose)."""
+        frames, sent = self.frames, self._sent
         for i in range(1, len(frames)):
             Ti = T[i]
+            pose = (Ti[0][0], Ti[0][1], Ti[0][2], Ti[0][3], Ti[1][0], Ti[1][1], Ti[1][2], Ti[1][3],
+                    Ti[2][0], Ti[2][1], Ti[2][2], Ti[2][3])
+            if sent[i] == pose:
+                continue
+            sent[i] = pose
             h = frames[i]
             h.wxyz = quat_wxyz(Ti)
-            h.position = (Ti[0][3], Ti[1][3], Ti[2][3])
+            h.position = (pose[3], pose[7], pose[11])
 
     def set_target(self, T_tool: np.ndarray) -> None:
         self.target.position = (T_tool[0][3], T_tool[1][3], T_tool[2][3])
@@ -284,11 +296,23 @@ def _add_primitives(scene, arm, prefix, r, parts, base_colors) -> None:
     base_colors[id(h)] = (220, 80, 60)
 
 
+def camera_pose(arm: robots.Robot) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(position, look_at) that shows the whole arm at home from the front-right, above."""
+    P = robots.fk(arm, arm.home)[:, :3, 3]
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    centre = (lo + hi) / 2.0
+    extent = max(float(np.linalg.norm(hi - lo)) / 2.0, 0.3 * reach(arm), 0.25)
+    direction = np.array([0.45, -0.8, 0.55])
+    direction /= np.linalg.norm(direction)
+    position = centre + 2.6 * extent * direction
+    return tuple(float(x) for x in position), tuple(float(x) for x in centre)  # type: ignore[return-value]
+
+
 def frame_camera(client, arm: robots.Robot) -> None:
     """Point a tab's camera at the whole arm (after a robot switch)."""
-    L = reach(arm)
+    position, look_at = camera_pose(arm)
     try:
-        client.camera.position = (0.75 * L, -0.95 * L, 0.6 * L)
-        client.camera.look_at = (-0.1 * L, 0.0, 0.15 * L)
+        client.camera.position = position
+        client.camera.look_at = look_at
     except Exception:  # noqa: BLE001 - cosmetic only
         log.debug("camera setup failed", exc_info=True)

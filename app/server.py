@@ -197,7 +197,7 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
     """Start the viser server and wire the sessions; returns the running App (``app.server.stop()``)."""
     import viser  # noqa: PLC0415
 
-    from .scene import reach  # noqa: PLC0415
+    from .scene import camera_pose  # noqa: PLC0415
 
     if robot not in robots.names():
         raise ValueError(f"unknown robot {robot!r}; choose one of: {', '.join(robots.names())}")
@@ -210,9 +210,9 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
     server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
     server.scene.set_up_direction("+z")
     server.scene.add_grid("/grid", width=4.0, height=4.0, cell_size=0.1, section_size=0.5, position=(0.0, 0.0, 0.0))
-    L = reach(robots.load(robot))
-    server.initial_camera.position = (0.75 * L, -0.95 * L, 0.6 * L)
-    server.initial_camera.look_at = (-0.1 * L, 0.0, 0.15 * L)
+    position, look_at = camera_pose(robots.load(robot))
+    server.initial_camera.position = position
+    server.initial_camera.look_at = look_at
     server.initial_camera.up = (0.0, 0.0, 1.0)
     token = secrets.token_hex(3).upper() if presenter else None
     app = App(server, robot, token)

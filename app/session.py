@@ -25,6 +25,9 @@ Session API (for ``app/lesson_view.py`` and ``app/dynamics_view.py``, which defi
     Run ``fn()`` on the app's thread pool; ``on_done(result)`` is called with the result (in the
     worker thread, guarded: exceptions go to the status line and the terminal).  A tab that has
     disconnected receives nothing.  Returns a ``concurrent.futures.Future``.
+``session.guard(fn)``
+    Wrap your own viser callbacks with it: an exception goes to the status line and the terminal
+    log (with its traceback), never to the browser.
 ``session.on_pose(fn)`` / ``session.on_robot(fn)``
     Register ``fn(session)``, called after every pose / robot change (keep it cheap: it runs in the
     slider callback; use ``run_in_background`` for heavy work).
@@ -207,11 +210,15 @@ class Session:
 
     def status(self, text: str) -> None:
         if self.shared is not None and not self.closed:
-            self.shared.status.content = _status_markdown(text)
+            self.shared.status.content = _status_html(text)
 
     def add_tab(self, title: str, icon: Any = None):
         assert self.shared is not None
         return self.shared.tabs.add_tab(title, icon)
+
+    def guard(self, fn: Callable) -> Callable:
+        """Wrap a callback for viser: exceptions go to the status line and the terminal log."""
+        return self._guard(fn)
 
     def on_pose(self, fn: Callable[["Session"], None]) -> None:
         self._pose_callbacks.append(fn)
@@ -378,10 +385,9 @@ class Session:
         A = _rigid_inverse(T[row - 1]) @ T[row]
         N = len(view.arm.dh)
         updates = {
-            "A": (p.numeric_A, mathview.matrix_html(f"A_{row} (numeric, current pose)", A)),
-            "T": (p.numeric_T, mathview.matrix_html(f"T_0^{N} (numeric, current pose)", T[-1])),
-            "J": (p.numeric_J, mathview.matrix_html("J (numeric, [v; ω], base frame, at o_" + str(N) + ")",
-                                                    kin.jacobian)),
+            "A": (p.numeric_A, mathview.matrix_html(mathview.A_title(row, "numeric, current pose"), A)),
+            "T": (p.numeric_T, mathview.matrix_html(mathview.T_title(N, "numeric, current pose"), T[-1])),
+            "J": (p.numeric_J, mathview.matrix_html(mathview.J_title(N, "numeric"), kin.jacobian)),
         }
         for key, (handle, text) in updates.items():
             if self._matrix_cache.get(key) != text:
@@ -562,7 +568,7 @@ def singular_highlight(arm: robots.Robot, kind: str) -> tuple[list[int], list[in
     return joints, [j - 1 for j in joints]
 
 
-def _status_markdown(text: str) -> str:
+def _status_html(text: str) -> str:
     safe = text.replace("\n", " ").replace("<", "&lt;")
     return f"<span style='font-size:0.85em'>{safe}</span>"
 

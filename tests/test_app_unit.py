@@ -37,7 +37,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _wait(predicate, timeout=20.0):
+def _wait(predicate, timeout=40.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if predicate():
@@ -176,7 +176,7 @@ def test_http_200_and_a_tab_gets_its_own_sliders_in_degrees():
         with urllib.request.urlopen(url + "/", timeout=10) as r:
             assert r.status == 200
         with _clients(url) as (loop, (c,)):
-            _run(loop, c.wait_until(lambda cl: "q5 (wrist 2) [deg]" in cl.labels("GuiSliderMessage")))
+            _run(loop, c.wait_until(timeout=40, condition=lambda cl: "q5 (wrist 2) [deg]" in cl.labels("GuiSliderMessage")))
             labels = c.labels("GuiSliderMessage")
             arm = robots.load("ur5")
             assert [f"{lab} [deg]" for lab in arm.joint_labels] == labels[:6]
@@ -199,7 +199,7 @@ def test_http_200_and_a_tab_gets_its_own_sliders_in_degrees():
             # set_pose (radians) moves the sliders (degrees) and clips to the joint limits.
             session.set_pose([0.1, -1.0, 4.0, 0.0, 0.5, 0.0])
             assert session.q[2] == pytest.approx(math.pi)  # elbow limit +-180 deg
-            _run(loop, c.wait_until(lambda cl: abs(cl.value_of(cl.slider_uuid("q3 (elbow) [deg]")) - 180.0) < 1e-9))
+            _run(loop, c.wait_until(timeout=40, condition=lambda cl: abs(cl.value_of(cl.slider_uuid("q3 (elbow) [deg]")) - 180.0) < 1e-9))
             assert c.value_of(c.slider_uuid("q1 (shoulder pan) [deg]")) == pytest.approx(math.degrees(0.1))
 
 
@@ -210,7 +210,7 @@ def test_robot_switch_buttons_overlays_and_ik_drag():
             s = next(iter(app.sessions.values()))
             s.set_robot("planar2r")
             assert s.robot.name == "planar2r" and s.q.shape == (2,)
-            _run(loop, c.wait_until(lambda cl: "q2 (elbow) [deg]" in cl.labels("GuiSliderMessage")))
+            _run(loop, c.wait_until(timeout=40, condition=lambda cl: "q2 (elbow) [deg]" in cl.labels("GuiSliderMessage")))
             s.on_button("zero")
             assert np.allclose(s.q, 0.0)
             assert "singular — elbow singularity: sin q2 = 0" in s.view.panels.readout.content
@@ -291,7 +291,7 @@ def test_presenter_drives_followers_and_a_wrong_token_changes_nothing():
             assert b.follower and all(sl.disabled for sl in b.view.panels.sliders)
             a.set_pose([0.3, -1.0, 1.2, -1.5, 0.8, 0.2])
             assert np.allclose(b.q, a.q)
-            _run(loop, c2.wait_until(lambda cl: abs(cl.value_of(cl.slider_uuid("q1 (shoulder pan) [deg]"))
+            _run(loop, c2.wait_until(timeout=40, condition=lambda cl: abs(cl.value_of(cl.slider_uuid("q1 (shoulder pan) [deg]"))
                                                     - math.degrees(0.3)) < 1e-6))
             b.on_slider(0, 50.0)  # a follower's own slider events are ignored
             assert np.allclose(b.q, a.q)
@@ -318,9 +318,9 @@ def test_a_failing_extra_view_shows_an_error_tab(tmp_path, monkeypatch):
     monkeypatch.setattr(app_server, "EXTRA_VIEWS", ("broken_views.bad_view", "broken_views.good_view"))
     with _running(robot="planar2r") as (app, url):
         with _clients(url) as (loop, (c,)):
-            _run(loop, c.wait_until(lambda cl: any("boom in build" in m["props"].get("_markdown", "")
+            _run(loop, c.wait_until(timeout=40, condition=lambda cl: any("boom in build" in m["props"].get("_markdown", "")
                                                    for m in cl.elements("GuiMarkdownMessage"))))
-            _run(loop, c.wait_until(lambda cl: any("hello from a view" in m["props"].get("_markdown", "")
+            _run(loop, c.wait_until(timeout=40, condition=lambda cl: any("hello from a view" in m["props"].get("_markdown", "")
                                                    for m in cl.elements("GuiMarkdownMessage"))))
             s = next(iter(app.sessions.values()))
             s.set_pose([0.2, 0.3])

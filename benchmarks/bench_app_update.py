@@ -1,0 +1,172 @@
+"""Server compute of one slider update in the classroom app, against a bare viser frame update.
+
+Measured in the same run, in-process, with one raw websocket client connected (so every handle
+assignment really queues a message for a live client):
+
+* baseline: a bare viser update, one ``client.scene`` frame pose (``wxyz`` + ``position``) inside
+  ``client.atomic()``;
+* ``ur5_full_update``: what a UR5 slider callback does: kinematics, the 6 moving frame poses, the
+  IK target pose, singularity factors, the det J readout (re-sent when its text changes) and the
+  highlight check; the numeric matrices are throttled (at most every 0.12 s) and measured apart;
+* ``ur5_q5_slider_update``: the same when one joint (q5) moves, as during a slider drag;
+* ``ur5_matrices``: re-rendering numeric A_i, T_0^6 and J as MathML (what the throttle runs);
+* ``ur5_ik_step``: one end-effector drag event (numeric IK + the full update).
+
+Budget: the full update under 1 ms of server compute.  Run: ``python benchmarks/bench_app_update.py``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _best_of(fn, repeats: int = 7, number: int = 200) -> float:
+    """Best mean seconds per call over ``repeats`` batches (the least-disturbed batch on a shared machine)."""
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / number)
+    return best
+
+
+def run() -> list[dict]:
+    import robots
+    from app import server as app_server
+    from app.scene import quat_wxyz
+    from tests.support.viser_wire import WireClient
+
+    port = _free_port()
+    app = app_server.start("127.0.0.1", port, "ur5")
+    loop = asyncio.new_event_loop()
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
+    stack_holder = {}
+
+    async def connect():
+        cm = WireClient.connect(f"http://127.0.0.1:{port}")
+        stack_holder["cm"] = cm
+        return await cm.__aenter__()
+
+    try:
+        asyncio.run_coroutine_threadsafe(connect(), loop).result(30)
+        deadline = time.monotonic() + 30
+        while not (app.sessions and next(iter(app.sessions.values())).ready):
+            if time.monotonic() > deadline:
+                raise RuntimeError("no session")
+            time.sleep(0.05)
+        session = next(iter(app.sessions.values()))
+        client = session.client
+        arm = session.robot
+        rng = np.random.default_rng(0)
+        Q = [np.array(arm.home) + rng.normal(0, 0.3, arm.n) for _ in range(64)]
+        frame = client.scene.add_frame("/bench_frame", show_axes=True)
+        T_list = [robots.fk(arm, q)[-1] for q in Q]
+        counter = {"i": 0}
+
+        def bare():
+            i = counter["i"] = (counter["i"] + 1) % len(Q)
+            T = T_list[i]
+            with client.atomic():
+                frame.wxyz = quat_wxyz(T)
+                frame.position = (T[0, 3], T[1, 3], T[2, 3])
+
+        def full():
+            i = counter["i"] = (counter["i"] + 1) % len(Q)
+            with session.lock:
+                session._last_matrix_time = time.monotonic()  # keep the throttled matrices out of this number
+                session._update(Q[i])
+
+        def one_joint():
+            i = counter["i"] = (counter["i"] + 1) % len(Q)
+            q = np.array(arm.home)
+            q[4] = Q[i][4]
+            with session.lock:
+                session._last_matrix_time = time.monotonic()
+                session._update(q)
+
+        def matrices():
+            i = counter["i"] = (counter["i"] + 1) % len(Q)
+            with session.lock:
+                session.view.q = Q[i]
+                session._update_matrices(None)
+
+        targets = []
+        for i in range(len(Q)):
+            T = robots.fk(arm, Q[(i + 1) % len(Q)] * 0.0 + Q[i] + 0.02)[-1]
+            targets.append(T)
+
+        class _Target:
+            def __init__(self, T):
+                self.wxyz = quat_wxyz(T)
+                self.position = T[:3, 3]
+
+        class _Event:
+            phase = "update"
+
+            def __init__(self, T):
+                self.target = _Target(T)
+
+        events = [_Event(T) for T in targets]
+
+        def ik_step():
+            i = counter["i"] = (counter["i"] + 1) % len(Q)
+            with session.lock:
+                session.view.q = Q[i]
+                session._last_matrix_time = time.monotonic()
+                session._on_target_update(events[i])
+
+        for fn in (bare, full, one_joint, matrices, ik_step):  # warm up caches, compiled kinematics, lambdas
+            for _ in range(50):
+                fn()
+        t_bare = _best_of(bare)
+        t_full = _best_of(full)
+        t_one = _best_of(one_joint)
+        t_mat = _best_of(matrices, number=50)
+        t_ik = _best_of(ik_step, number=50)
+    finally:
+        if "cm" in stack_holder:
+            asyncio.run_coroutine_threadsafe(stack_holder["cm"].__aexit__(None, None, None), loop).result(30)
+        loop.call_soon_threadsafe(loop.stop)
+        app.server.stop()
+
+    def row(name, t, note):
+        return {"name": name, "value": t * 1e6, "unit": "us", "baseline": t_bare * 1e6,
+                "ratio": t / t_bare, "note": note}
+
+    return [
+        row("bare_viser_one_frame_pose", t_bare, "baseline: one frame pose (wxyz + position) in client.atomic()"),
+        row("ur5_full_update", t_full, "kinematics + 6 frame poses + IK target + singularities + det J readout "
+                                        f"(budget 1000 us: {'OK' if t_full < 1e-3 else 'OVER'})"),
+        row("ur5_q5_slider_update", t_one, "the same when only q5 moves (frames 5, 6 re-sent: the usual slider drag)"),
+        row("ur5_matrices", t_mat, "numeric A_i, T_0^6, J as MathML (throttled to every 0.12 s)"),
+        row("ur5_ik_drag_event", t_ik, "one drag event: damped least squares IK + full update"),
+    ]
+
+
+def main() -> None:
+    for r in run():
+        print(f"{r['name']:28s} {r['value']:9.1f} {r['unit']}  x{r['ratio']:6.2f} of {r['baseline']:.1f} us  {r['note']}")
+
+
+if __name__ == "__main__":
+    main()
