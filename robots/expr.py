@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import ast
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
@@ -268,7 +269,9 @@ def parse(
     if best > limits.max_depth:
         raise FormulaError(f"the input is nested too deeply (more than {limits.max_depth} levels)")
     try:
-        tree = ast.parse(stripped.replace("^", "**"), mode="eval")
+        with warnings.catch_warnings():  # "invalid escape sequence" etc. are not the student's concern
+            warnings.simplefilter("ignore")
+            tree = ast.parse(stripped.replace("^", "**"), mode="eval")
     except SyntaxError as exc:
         col = f" near character {exc.offset}" if exc.offset else ""
         raise FormulaError(f"this is not a formula I can read{col}: check brackets and operators") from None

@@ -94,6 +94,16 @@ def test_too_many_parts_are_refused():
         parse(text, allow_matrix=True, limits=Limits(max_nodes=110))
 
 
+def test_python_warnings_do_not_escape_even_as_errors():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for text in ("'\\p'", "1(2)", "1 is 1", "(1, 2)(3)"):
+            with pytest.raises(FormulaError):
+                parse(text)
+
+
 def test_unknown_names_are_refused_with_the_allow_list():
     with pytest.raises(FormulaError, match=r"unknown name 'l3' \(allowed: l1, l2\)"):
         parse("l1 + l3", {"l1", "l2"})
