@@ -115,8 +115,16 @@ def bench_batch(arm: robots.Robot, Q: np.ndarray, t_per_call: float) -> list[Row
         batch()
         runs.append(time.perf_counter() - t0)
     t_batch = min(runs) / len(Q) * 1e6
+    dets = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        np.linalg.det(J)
+        dets.append(time.perf_counter() - t0)
+    t_det = min(dets) / len(Q) * 1e6
     return [row(f"UR5 kinematics_batch ({len(Q)} q) + stacked det", t_batch, "us/config", t_per_call, t_per_call / t_batch,
-                "baseline: robots.kinematics per call; target ratio >= 10")]
+                "baseline: robots.kinematics per call (frames, J, det); target ratio >= 10"),
+            row("  of which np.linalg.det on the (m, 6, 6) stack", t_det, "us/config", t_batch, t_det / t_batch,
+                "ratio = share of the batch time")]
 
 
 def import_seconds(module: str, repeats: int = 5) -> float:
