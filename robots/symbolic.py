@@ -236,21 +236,29 @@ class _CS:
     """One robot's kinematics as polynomials in c_i = cos q_i, s_i = sin q_i (a private helper)."""
 
     def __init__(self, arm: Robot):
-        q = joint_symbols(arm)
-        self.q = q
-        self.c = tuple(sp.Symbol(f"_c{k + 1}", real=True) for k in range(len(q)))
-        self.s = tuple(sp.Symbol(f"_s{k + 1}", real=True) for k in range(len(q)))
-        self.to_cs = {}
-        for qk, ck, sk in zip(q, self.c, self.s):
-            self.to_cs[sp.cos(qk)] = ck
-            self.to_cs[sp.sin(qk)] = sk
-        self.to_trig = {v: k for k, v in self.to_cs.items()}
-        self.A = [dh_matrix(*e).applyfunc(self.poly) for e in row_entries(arm)]
+        # c_k, s_k are cos and sin of the whole DH angle theta_k = q_k + offset of revolute joint k,
+        # so a constant offset (15 deg) does not bring cos(pi/12) = (sqrt 2 + sqrt 6)/4 into the algebra.
+        n = arm.n
+        self.c = tuple(sp.Symbol(f"_c{k + 1}", real=True) for k in range(n))
+        self.s = tuple(sp.Symbol(f"_s{k + 1}", real=True) for k in range(n))
+        self.to_trig: dict[sp.Symbol, sp.Expr] = {}
+        self.A, k = [], 0
+        for row, (theta, d, a, alpha) in zip(arm.dh, row_entries(arm)):
+            if row.joint == "R":
+                ct, st = self.c[k], self.s[k]
+                self.to_trig[ct], self.to_trig[st] = sp.cos(theta), sp.sin(theta)
+            else:
+                ct, st = sp.cos(theta), sp.sin(theta)
+            k += row.joint is not None
+            ca, sa = sp.cos(alpha), sp.sin(alpha)
+            self.A.append(sp.Matrix([
+                [ct, -st * ca, st * sa, a * ct],
+                [st, ct * ca, -ct * sa, a * st],
+                [0, sa, ca, d],
+                [0, 0, 0, 1],
+            ]).applyfunc(sp.expand))
         self.Ainv = [_inverse(A) for A in self.A]
         self.joints = [row.joint for row in arm.dh]
-
-    def poly(self, e: sp.Expr) -> sp.Expr:
-        return sp.expand(sp.expand_trig(e)).xreplace(self.to_cs)
 
     def transform(self, k: int, j: int) -> sp.Matrix:
         """T_k^j (frame j in frame k coordinates), expanded polynomial entries."""
