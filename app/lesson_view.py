@@ -266,21 +266,25 @@ class LessonView:
         """Draw the step's DH table (and the arm the student's table implies) at the current q."""
         s = self.session
         ghost = (ghost_robot(self.ghost_table), self.ghost_table.robot) if self.ghost_table else (None, None)
-        for key, (arm, base), color in (("ghost", ghost, GHOST_COLOR),
-                                        ("student", self.student_arm or (None, None), STUDENT_COLOR)):
-            handle = self.handles.get(key)
+        for key, (arm, base), color, title in (
+                ("ghost", ghost, GHOST_COLOR, self.ghost_table.title if self.ghost_table else ""),
+                ("student", self.student_arm or (None, None), STUDENT_COLOR, "your table")):
+            handle, label = self.handles.get(key), self.handles.get(f"{key}_label")
             if arm is None or base != s.robot.name:
-                if handle is not None:
-                    handle.visible = False
+                for hd in (handle, label):
+                    if hd is not None:
+                        hd.visible = False
                 continue
-            frames = robots.fk(arm, s.q)
-            points = frames[:, :3, 3]
+            points = robots.fk(arm, s.q)[:, :3, 3]
             segments = np.stack([points[:-1], points[1:]], axis=1)
             if handle is None:
-                self.handles[key] = s.scene.add_line_segments(f"/lessons/{key}", segments, color, thickness=0.012)
+                self.handles[key] = s.scene.add_line_segments(f"/lessons/{key}", segments, color, thickness=0.025)
+                self.handles[f"{key}_label"] = s.scene.add_label(f"/lessons/{key}_label", title, position=points[-1])
             else:
                 handle.points = segments
-                handle.visible = True
+                label.position = points[-1]
+                label.text = title
+                handle.visible = label.visible = True
 
     # ---------------------------------------------------------------- progress
     def _update_progress(self, p=None) -> None:

@@ -338,6 +338,8 @@ def load_lesson(path: str | Path, library: Library | None = None) -> Lesson:
     objectives = data.get("objectives", [])
     if not isinstance(objectives, list) or not all(isinstance(o, str) for o in objectives):
         raise top.fail("objectives", "expected a list of texts")
+    for objective in objectives:
+        _check_math(objective, top, "objectives")
     order = data.get("order", 100)
     if not isinstance(order, int) or isinstance(order, bool):
         raise top.fail("order", f"expected an integer, got {order!r}")

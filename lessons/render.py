@@ -22,6 +22,8 @@ class MathError(ValueError):
     """Math in a text that is not closed or does not convert."""
 
 
+#: OpenType MATH fonts (stretchy brackets in Chromium's MathML), system-installed, never downloaded.
+MATH_FONTS = "'DejaVu Math TeX Gyre', 'STIX Two Math', 'Latin Modern Math', math"
 _MATH = re.compile(r"(?<!\\)\$\$(.+?)(?<!\\)\$\$|(?<!\\)\$(.+?)(?<!\\)\$", re.DOTALL)
 
 
@@ -58,12 +60,16 @@ def math_to_mathml(latex: str, display: bool = False) -> str:
         convert = None
     try:
         if convert is not None:
-            return convert(latex, display=display)
-        import latex2mathml.converter
+            out = convert(latex, display=display)
+        else:
+            import latex2mathml.converter
 
-        return latex2mathml.converter.convert(latex, display="block" if display else "inline")
+            out = latex2mathml.converter.convert(latex, display="block" if display else "inline")
     except Exception as exc:  # noqa: BLE001 - any converter failure is a content error
         raise MathError(f"cannot convert the math ${latex[:60]}$ to MathML: {exc}") from None
+    if "style=" not in out.split(">", 1)[0]:
+        out = out.replace("<math", f'<math style="font-family: {MATH_FONTS}"', 1)
+    return out
 
 
 def to_html(text: str) -> str:
