@@ -114,8 +114,14 @@ def parse_answer(text: str, symbols) -> Any:
         text = tail.strip()
     table = _symbol_table(symbols)
     known = frozenset(k for k in table)
-    plain = to_plain(text, known) if looks_like_latex(text) else text
-    formula = parse(plain, None, allow_matrix=True)
+    latex = looks_like_latex(text)
+    plain = to_plain(text, known) if latex else text
+    try:
+        formula = parse(plain, None, allow_matrix=True)
+    except FormulaError as exc:
+        if not latex and re.search(r"(\d|\b[A-Za-z]\w*|\))\s*(?<![*/+\-^(,\[])\s+[A-Za-z(]|\d[A-Za-z(]|\)\(", plain):
+            raise FormulaError(f"{exc} (write * between factors: 2*q1, l1*cos(q1))") from None
+        raise
     mapping = {}
     unknown = []
     for name in sorted(formula.names):

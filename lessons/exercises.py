@@ -114,6 +114,8 @@ def _model_value(name: str, spec: str) -> tuple[Any, tuple[tuple[str, Any], ...]
     if spec in ("D", "C", "g", "V", "K", "tau") or re.fullmatch(r"(D\d\d|g\d|tau\d|c\d\d\d)", spec):
         if arm.links is None:
             raise ExerciseError(f"{name} has no mass data ([[links]]): {spec} cannot be computed")
+        if n > 3:
+            raise ExerciseError(f"symbolic {spec} of {name} takes minutes to derive; give expected = or use a smaller arm")
         try:
             der = _derivation(name)
         except ImportError as exc:

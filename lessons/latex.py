@@ -47,7 +47,8 @@ _MATRIX_ENVS = {"bmatrix", "pmatrix", "matrix", "Bmatrix", "smallmatrix"}
 _OPEN = {"(": ")", "[": "]", "\\{": "\\}", "|": "|"}
 _MAX_DEPTH = 40
 
-_UNICODE = {"θ": "\\theta ", "α": "\\alpha ", "π": "\\pi ", "·": "*", "×": "*", "−": "-", "⋅": "*", "ω": "\\omega ", "φ": "\\phi "}
+_UNICODE = {"θ": "\\theta", "α": "\\alpha", "π": "\\pi", "·": "*", "×": "*", "−": "-", "⋅": "*", "ω": "\\omega", "φ": "\\phi",
+            "²": "^2", "³": "^3"}
 
 
 def looks_like_latex(text: str) -> bool:
@@ -59,7 +60,13 @@ def normalise_unicode(text: str) -> str:
     """Greek letters and typographic operators (θ, ·, −) as their ASCII/LaTeX spelling."""
     if text.isascii():
         return text
-    return "".join(_UNICODE.get(ch, ch) for ch in text)
+    out = []
+    for k, ch in enumerate(text):
+        rep = _UNICODE.get(ch, ch)
+        if rep.startswith("\\") and k + 1 < len(text) and text[k + 1].isalpha():
+            rep += " "  # θx -> \theta x, but θ1 -> \theta1 (one name)
+        out.append(rep)
+    return "".join(out)
 
 
 def to_plain(text: str, known: frozenset[str] | set[str] = frozenset()) -> str:
