@@ -119,6 +119,10 @@ def parse_answer(text: str, symbols) -> Any:
     try:
         formula = parse(plain, None, allow_matrix=True)
     except FormulaError as exc:
+        import keyword
+
+        if not latex and any(keyword.iskeyword(w) for w in re.findall(r"[A-Za-z_]+", plain)):
+            raise FormulaError(f"{exc} (Python code is not accepted here: write a formula)") from None
         if not latex and re.search(r"(\d|\b[A-Za-z]\w*|\))\s*(?<![*/+\-^(,\[])\s+[A-Za-z(]|\d[A-Za-z(]|\)\(", plain):
             raise FormulaError(f"{exc} (write * between factors: 2*q1, l1*cos(q1))") from None
         raise
@@ -587,7 +591,7 @@ def check_answer(
     >>> check_answer(0.5, "1/2").correct, check_answer(0.5, "sin(pi/6)").method
     (True, 'symbolic')
     >>> print(check_answer(1, "import os").feedback)
-    I cannot read this answer: this is not a formula I can read near character 1: check brackets and operators
+    I cannot read this answer: this is not a formula I can read near character 1: check brackets and operators (Python code is not accepted here: write a formula)
     """
     try:
         return _check(expected, text, dict(hints or {}), set(names), rel_tol, abs_tol, timeout_s)
