@@ -9,7 +9,6 @@ fast numeric path: a slider update re-renders a matrix only when its rounded tex
 from __future__ import annotations
 
 import html
-import math
 from functools import lru_cache
 
 import numpy as np
@@ -30,7 +29,9 @@ __all__ = [
 ]
 
 _STYLE = "font-size: 0.82em; overflow-x: auto; max-width: 100%;"
-_MATH_STYLE = " style=\"font-family: 'DejaVu Math TeX Gyre', 'STIX Two Math', 'Latin Modern Math', math\""
+_MATH_FONTS = "'DejaVu Math TeX Gyre', 'STIX Two Math', 'Latin Modern Math', math"
+_MATH_STYLE = f' style="font-family: {_MATH_FONTS}"'
+_MATH_CSS = f"<style>math {{ font-family: {_MATH_FONTS}; }}</style>"
 """An OpenType MATH font makes the brackets stretch (Debian: fonts-dejavu-extra)."""
 
 
@@ -40,7 +41,7 @@ def wrap(title: str, body: str) -> str:
     if title and not title.startswith("<"):
         title = html.escape(title)
     head = f"<div style='font-weight:600;margin:4px 0 2px 0'>{title}</div>" if title else ""
-    return f"<div style='{_STYLE}'>{head}{body}</div>"
+    return f"<div style='{_STYLE}'>{_MATH_CSS}{head}{body}</div>"
 
 
 def _inline(mathml: str, note: str) -> str:
@@ -64,26 +65,11 @@ def J_title(n: int, note: str = "") -> str:
     return _inline("<mi>J</mi>", extra)
 
 
-def _fmt(x: float, digits: int) -> str:
-    if abs(x) < 0.5 * 10.0 ** (-digits):
-        x = 0.0
-    s = f"{x:.{digits}f}"
-    return s.replace("-", "&#x2212;")
-
-
 def numeric_matrix(M: np.ndarray, digits: int = 3) -> str:
-    """MathML ``<math>`` of a numeric matrix (rounded to ``digits`` decimals), bracketed.
+    """MathML of a numeric matrix (``robots.printing.numeric_matrix_mathml``: ~25 us for a 6x6)."""
+    from robots import printing  # noqa: PLC0415  (sympy: imported on first use, then cached)
 
-    Written out here (not through sympy): it runs in slider callbacks.  ~20 us for a 4x4.
-    """
-    M = np.atleast_2d(np.asarray(M, dtype=float))
-    rows = "".join(
-        "<mtr>" + "".join(f"<mtd><mn>{_fmt(float(x), digits)}</mn></mtd>" for x in row) + "</mtr>" for row in M
-    )
-    return (
-        f"<math display='block'{_MATH_STYLE}><mrow><mo>[</mo><mtable columnalign='right' columnspacing='0.6em'>"
-        f"{rows}</mtable><mo>]</mo></mrow></math>"
-    )
+    return printing.numeric_matrix_mathml(M, digits)
 
 
 def matrix_html(title: str, M: np.ndarray, digits: int = 3) -> str:
@@ -108,32 +94,11 @@ def _printing():
 @lru_cache(maxsize=None)
 def dh_table_html(arm: robots.Robot, symbolic: bool = True) -> str:
     """The DH table as MathML (symbolic: parameter names; numeric: default values)."""
-    try:
-        return _printing().dh_table_mathml(arm, symbolic=symbolic)
-    except ImportError:
-        return _dh_table_fallback(arm)
-
-
-def _dh_table_fallback(arm: robots.Robot) -> str:
-    import sympy as sp  # noqa: PLC0415
-
-    from robots import symbolic  # noqa: PLC0415
-
-    head = "".join(f"<mtd><mi>{h}</mi></mtd>" for h in ("i", "θ", "d", "a", "α"))
-    rows = []
-    for i, entries in enumerate(symbolic.row_entries(arm), start=1):
-        cells = [f"<mn>{i}</mn>"] + [sp.mathml(e, printer="presentation") for e in entries]
-        rows.append("<mtr>" + "".join(f"<mtd>{c}</mtd>" for c in cells) + "</mtr>")
-    return f"<math display='block'{_MATH_STYLE}><mtable columnspacing='1em'><mtr>{head}</mtr>{''.join(rows)}</mtable></math>"
+    return _printing().dh_table_mathml(arm, symbolic=symbolic)
 
 
 def _sym_mathml(expr) -> str:
-    try:
-        return _printing().mathml(expr)
-    except ImportError:
-        import sympy as sp  # noqa: PLC0415
-
-        return f"<math display='block'{_MATH_STYLE}>{sp.mathml(expr, printer='presentation')}</math>"
+    return _printing().mathml(expr)
 
 
 @lru_cache(maxsize=None)
@@ -148,27 +113,8 @@ def symbolic_frames_html(arm: robots.Robot) -> tuple[tuple[str, ...], str, str]:
 
 
 @lru_cache(maxsize=None)
-def symbolic_det_html(arm: robots.Robot) -> tuple[str, bool]:
-    """(det J as MathML, exact): factored ``robots.symbolic.det_jacobian`` when it exists (exact), else
-    the product of the robot file's factors (det J up to a constant factor)."""
+def symbolic_det_html(arm: robots.Robot) -> str:
+    """det J on the task rows, factored (``robots.symbolic.det_jacobian``), as MathML; seconds for the UR5."""
     from robots import symbolic  # noqa: PLC0415
 
-    fn = getattr(symbolic, "det_jacobian", None)
-    if fn is not None:
-        return _sym_mathml(fn(arm)), True
-    # Fallback: the product of the declared factors (checked against det J by tests/test_symbolic.py).
-    import sympy as sp  # noqa: PLC0415
-
-    syms = dict(symbolic.parameter_symbols(arm))
-    syms.update({f"q{k + 1}": s for k, s in enumerate(symbolic.joint_symbols(arm))})
-    expr = sp.Integer(1)
-    for f in arm.singularities:
-        expr *= robots.parse(f.factor, set(syms)).to_sympy(syms)
-    return _sym_mathml(expr), False
-
-
-def fmt_value(x: float, unit: str = "") -> str:
-    """3 significant digits, with a unit."""
-    if not math.isfinite(x):
-        return "—"
-    return f"{x:.3g}" + (f" {unit}" if unit else "")
+    return _sym_mathml(symbolic.det_jacobian(arm))

@@ -75,6 +75,8 @@ class RobotPanels:
     symbolic_J: Any
     dh_row: Any
     all: list = field(default_factory=list)
+    always_hidden: set = field(default_factory=set)
+    """ids of widgets this robot never shows (e.g. "Derive det J" for a non-square J)."""
     symbolic: tuple | None = None
     """(A_i blocks, T, J) once derived."""
 
@@ -154,8 +156,11 @@ def build_robot_panels(session: "Session", view: "RobotView") -> RobotPanels:
             b = gui.add_button(f"Jump to {f.kind} singularity", hint=f.description)
             b.on_click(g(lambda _e, f=f: session.on_jump(f)))
             jump_buttons.append(b)
-        det_button = gui.add_button("Derive det J (symbolic)")
-        symbolic_det = gui.add_html("")
+        square = len(arm.task_rows) == arm.n
+        det_button = gui.add_button("Derive det J (symbolic)", visible=square)
+        symbolic_det = gui.add_html("" if square else mathview.wrap(
+            "", f"The task Jacobian is {len(arm.task_rows)} × {arm.n}: not square, so no det J. The readout "
+                "shows the manipulability √det(JᵀJ) (the product of the singular values) instead."))
     with sp.mat_tab:
         dh_table = gui.add_html(mathview.wrap("DH table (standard DH)", "<i>loading…</i>"))
         row = gui.add_dropdown("Matrix A_i", tuple(f"A_{i}" for i in range(1, len(arm.dh) + 1)),
@@ -171,6 +176,8 @@ def build_robot_panels(session: "Session", view: "RobotView") -> RobotPanels:
                                   initial_value="none", hint="Draw d_i along z_(i-1) and a_i along x_i")
     p = RobotPanels(sliders, readout, numeric_J, jump_buttons, det_button, symbolic_det, dh_table, row, numeric_A,
                     numeric_T, sym_button, symbolic_A, symbolic_T, symbolic_J, dh_row)
+    if not square:
+        p.always_hidden.add(id(det_button))
     p.all = [*sliders, readout, numeric_J, *jump_buttons, det_button, symbolic_det, dh_table, row, numeric_A,
              numeric_T, sym_button, symbolic_A, symbolic_T, symbolic_J, dh_row]
 
@@ -203,10 +210,8 @@ def build_robot_panels(session: "Session", view: "RobotView") -> RobotPanels:
         det_button.disabled = True
         symbolic_det.content = mathview.wrap("det J", "<i>deriving…</i>")
 
-        def done(result) -> None:
-            body, exact = result
-            title = "det J (factored)" if exact else "det J ∝ product of the robot file's factors"
-            symbolic_det.content = mathview.wrap(title, body)
+        def done(body: str) -> None:
+            symbolic_det.content = mathview.wrap("det J (factored)", body)
             det_button.disabled = False
 
         def failed(exc) -> None:
@@ -237,7 +242,7 @@ def _show_symbolic(p: RobotPanels, arm: robots.Robot) -> None:
 
 def show_robot_panels(p: RobotPanels, visible: bool) -> None:
     for h in p.all:
-        h.visible = visible
+        h.visible = visible and id(h) not in p.always_hidden
 
 
 def _deg(x: float) -> float:

@@ -245,8 +245,12 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
                                 anchor="top-center", visible=False)
         dh_overlays.append([seg_d, lab_d, seg_a, lab_a])
 
-    target = scene.add_transform_controls(f"{prefix}/ik_target", scale=0.22 * L, depth_test=False,
-                                          wxyz=quat_wxyz(T0[-1]), position=T0[-1][:3, 3], visible=False)
+    # A planar arm's task is the tool position in its plane: no rotation rings, no z arrow.
+    rows = set(arm.task_rows)
+    target = scene.add_transform_controls(
+        f"{prefix}/ik_target", scale=0.22 * L, depth_test=False, wxyz=quat_wxyz(T0[-1]), position=T0[-1][:3, 3],
+        visible=False, disable_rotations=not rows & {"wx", "wy", "wz"},
+        active_axes=("vx" in rows, "vy" in rows, "vz" in rows))
     return RobotScene(arm, root, frames, axes, labels, parts, base_colors, z_lines, dh_overlays, target,
                       uses_meshes=bool(mesh_parts))
 
@@ -297,15 +301,22 @@ def _add_primitives(scene, arm, prefix, r, parts, base_colors) -> None:
 
 
 def camera_pose(arm: robots.Robot) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """(position, look_at) that shows the whole arm at home from the front-right, above."""
+    """(position, look_at) that shows the whole arm at home from the front-right, above.
+
+    The look-at point is shifted to the camera's right so the arm sits left of the screen centre,
+    clear of the control panel on the right."""
     P = robots.fk(arm, arm.home)[:, :3, 3]
     lo, hi = P.min(axis=0), P.max(axis=0)
     centre = (lo + hi) / 2.0
-    extent = max(float(np.linalg.norm(hi - lo)) / 2.0, 0.3 * reach(arm), 0.25)
-    direction = np.array([0.45, -0.8, 0.55])
+    extent = max(float(np.linalg.norm(hi - lo)) / 2.0, 0.35 * reach(arm), 0.25)
+    direction = np.array([0.45, -0.8, 0.5])
     direction /= np.linalg.norm(direction)
-    position = centre + 2.6 * extent * direction
-    return tuple(float(x) for x in position), tuple(float(x) for x in centre)  # type: ignore[return-value]
+    distance = 3.4 * extent
+    right = np.cross(-direction, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    look_at = centre + 0.22 * distance * right
+    position = look_at + distance * direction
+    return tuple(float(x) for x in position), tuple(float(x) for x in look_at)  # type: ignore[return-value]
 
 
 def frame_camera(client, arm: robots.Robot) -> None:

@@ -524,7 +524,8 @@ def format_readout(arm: robots.Robot, kin, readings) -> str:
     """HTML of the det J / manipulability readout with the singularity warning."""
     unit = mathview.det_unit(arm)
     if kin.det is not None:
-        head = f"det J = {kin.det:.4g}" + (f" {unit}" if unit else "")
+        det = 0.0 if abs(kin.det) < 1e-12 else kin.det  # no "-0" at an exact singularity
+        head = f"det J = {det:.4g}" + (f" {unit}" if unit else "")
     else:
         head = "det J: J is not square"
     head += f" &nbsp;·&nbsp; manipulability = {kin.manipulability:.4g}"

@@ -325,3 +325,32 @@ def test_a_failing_extra_view_shows_an_error_tab(tmp_path, monkeypatch):
             s = next(iter(app.sessions.values()))
             s.set_pose([0.2, 0.3])
             assert np.allclose(s._seen_q, [0.2, 0.3])
+
+
+def test_symbolic_buttons_fill_the_panels_and_three_link_has_no_det():
+    with _running(robot="planar2r") as (app, url):
+        with _clients(url) as (loop, (c,)):
+            _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
+            s = next(iter(app.sessions.values()))
+            p = s.view.panels
+            _run(loop, c.click(c.uuid_of("Derive symbolic A_i, T, J", "GuiButtonMessage")))
+            _wait(lambda: "<math" in p.symbolic_T.content and "<math" in p.symbolic_J.content)
+            assert "(symbolic)" in p.symbolic_A.content
+            _run(loop, c.click(c.uuid_of("Derive det J (symbolic)", "GuiButtonMessage")))
+            _wait(lambda: "<math" in p.symbolic_det.content)
+            assert "<math" in p.dh_table.content  # the DH table arrived from the background
+            # the numeric T_0^2 shown is fk at the current pose, rounded to 3 decimals
+            T = robots.fk(s.robot, s.q)[-1]
+            assert f"{T[0, 3]:.3f}".replace("-", "−") in p.numeric_T.content
+
+            s.set_robot("three_link")
+            q = s.q
+            text = s.view.panels.readout.content
+            assert "not square" in text
+            J = robots.jacobian(s.robot, q)
+            mu = math.sqrt(np.linalg.det(J.T @ J))
+            assert f"manipulability = {mu:.4g}" in text
+            assert s.view.panels.det_button.visible is False
+            s.set_robot("planar2r")
+            s.set_robot("three_link")
+            assert s.view.panels.det_button.visible is False
