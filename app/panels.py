@@ -114,7 +114,9 @@ def build_shared_panels(session: "Session", *, presenter_mode: bool) -> SharedPa
     @g
     def _(_event) -> None:
         if not session._syncing and not session.follower:
-            session.set_robot(robot.value)
+            chosen = robot.value
+            view = session.views.get(chosen)
+            session.set_robot(view.arm if view is not None else chosen)
 
     home.on_click(g(lambda _e: session.on_button("home")))
     zero.on_click(g(lambda _e: session.on_button("zero")))

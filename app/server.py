@@ -53,7 +53,8 @@ class App:
                                                                                     thread_name_prefix="app-bg"))
     sessions: dict[int, Session] = field(default_factory=dict)
     presenter: Session | None = None
-    shared_robot: str = ""
+    shared_robot: "str | robots.Robot" = ""
+    """What the presenter shows (a name, or the Robot itself for a robot loaded from a file)."""
     shared_q: np.ndarray | None = None
     lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -109,7 +110,7 @@ class App:
         with self.lock:
             old = self.presenter
             self.presenter = session
-            self.shared_robot = session.robot.name
+            self.shared_robot = session.robot
             self.shared_q = session.q
         session.follower = False
         with session.lock:
@@ -131,7 +132,7 @@ class App:
     def robot_changed(self, session: Session, name: str) -> None:
         if self.presenter_mode and session is self.presenter:
             with self.lock:
-                self.shared_robot = name
+                self.shared_robot = session.robot
                 self.shared_q = session.q
             self._broadcast(session)
 
@@ -143,8 +144,7 @@ class App:
             try:
                 if s.view is None:
                     continue
-                if s.robot.name != robot:
-                    s.set_robot(robot)
+                s.set_robot(robot)  # no-op when it already shows it
                 if q is not None and len(q) == s.robot.n:
                     s.set_pose(q)
             except Exception as exc:  # noqa: BLE001

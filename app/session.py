@@ -128,16 +128,20 @@ class Session:
         return self.view.q.copy()
 
     # ------------------------------------------------------------------ public API
-    def set_robot(self, name: str) -> None:
-        """Show robot ``name`` (one of robots.names()); its scene tree is built on first use."""
+    def set_robot(self, name: "str | robots.Robot") -> None:
+        """Show robot ``name`` (one of robots.names(), or a Robot from ``robots.load_file``); its
+        scene tree and widgets are built on first use, then shown/hidden."""
         from . import panels  # noqa: PLC0415  (circular at import time)
 
-        arm = robots.load(name)
+        arm = name if isinstance(name, robots.Robot) else robots.load(name)
+        name = arm.name
         with self.lock:
             if self.view is not None and self.view.arm is arm:
                 return
+            if name in self.views and self.views[name].arm is not arm:  # a reloaded file: rebuild
+                self._drop_view(name)
             if name not in self.views:
-                prefix = f"/robots/{name}"
+                prefix = "/robots/" + "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in name)
                 with self.client.atomic():
                     rscene = build_robot_scene(self.scene, arm, prefix)
                     view = RobotView(arm, rscene, None, np.array(arm.home, dtype=float))  # type: ignore[arg-type]
@@ -157,6 +161,8 @@ class Session:
                 if self.shared is not None:
                     self._syncing = True
                     try:
+                        if name not in self.shared.robot.options:
+                            self.shared.robot.options = (*self.shared.robot.options, name)
                         self.shared.robot.value = name
                     finally:
                         self._syncing = False
@@ -276,6 +282,15 @@ class Session:
         return fut
 
     # ------------------------------------------------------------------ internals
+    def _drop_view(self, name: str) -> None:
+        view = self.views.pop(name)
+        if view is self.view:
+            self.view = None
+        view.scene.root.remove()
+        view.scene.target.remove()
+        for h in view.panels.all:
+            h.remove()
+
     def close(self) -> None:
         """The tab went away: drop pending work and stop timers."""
         self.closed = True

@@ -354,3 +354,24 @@ def test_symbolic_buttons_fill_the_panels_and_three_link_has_no_det():
             s.set_robot("planar2r")
             s.set_robot("three_link")
             assert s.view.panels.det_button.visible is False
+
+
+def test_a_prismatic_robot_from_a_file_shows_metres():
+    arm = robots.load_file(REPO / "tests" / "data" / "cylindrical_rpp.toml")
+    with _running(robot="planar2r") as (app, url):
+        with _clients(url) as (loop, (c,)):
+            _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
+            s = next(iter(app.sessions.values()))
+            s.set_robot(arm)
+            assert s.robot is arm and s.shared.robot.value == arm.name
+            labels = [sl.label for sl in s.view.panels.sliders]
+            assert labels == ["q1 (base) [deg]", "q2 (lift) [m]", "q3 (reach) [m]"]
+            s.set_pose([0.5, 0.25, 0.4])
+            values = [sl.value for sl in s.view.panels.sliders]
+            assert values == pytest.approx([math.degrees(0.5), 0.25, 0.4])
+            assert (s.view.panels.sliders[1].min, s.view.panels.sliders[1].max) == (0.0, 0.6)
+            T = robots.fk(arm, s.q)
+            for i, h in enumerate(s.view.scene.frames):
+                assert np.allclose(h.position, T[i][:3, 3], atol=1e-12)
+            s.view.panels.sliders[2].value = 0.55  # runs the slider callback: metres, no degree conversion
+            assert s.q[2] == pytest.approx(0.55)
