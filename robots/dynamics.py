@@ -203,7 +203,7 @@ def _trig_sum(e: sp.Expr) -> sp.Expr:
 
     out = TR8(e)  # products to sums: sin q1 sin(q1+q2) + cos q1 cos(q1+q2) -> cos q2, sin^2 + cos^2 -> 1
     candidates = [out, e]
-    if any(_multiple_angle(f.args[0]) for f in out.atoms(sp.sin, sp.cos)):
+    if any(_multiple_angle(f.args[0]) for f in out.atoms(sp.sin, sp.cos)) and not _too_big(e, 60):
         candidates.insert(0, sp.fu(e))  # cos(2 q2) is rarely the textbook's form: try sin^2 q2 too
     return min(candidates, key=sp.count_ops)
 
@@ -535,12 +535,10 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
-def _skew(w: np.ndarray) -> np.ndarray:
-    """(..., 3) -> (..., 3, 3) with S(w) x = w x x."""
-    z = np.zeros(w.shape[:-1])
-    return np.stack([np.stack([z, -w[..., 2], w[..., 1]], -1),
-                     np.stack([w[..., 2], z, -w[..., 0]], -1),
-                     np.stack([-w[..., 1], w[..., 0], z], -1)], -2)
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for two 3-vectors (np.cross costs ~16 us on 3-vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
 
 
 @dataclass(frozen=True, eq=False)
@@ -604,17 +602,18 @@ class NumericDynamics:
         return self._dD(*self._kin(q))
 
     def _dD(self, z, Jv, Jw, I0):
-        lower, upper = self._lower[None, :, :, None], self._upper[None, :, :, None]
-        # dJv[b, l, k] = d(column k of J_vb)/dq_l
-        dJv = np.where(lower, _cross(z[None, :, None], Jv[:, None, :]), 0.0) \
-            + np.where(upper, _cross(z[None, None, :], Jv[:, :, None]), 0.0)
-        dJw = np.where(lower, _cross(z[None, :, None], Jw[:, None, :]), 0.0)
-        S = _skew(Jw)                                   # (N, n, 3, 3): omega column l of body b
-        dI0 = S @ I0[:, None] - I0[:, None] @ S         # (N, n, 3, 3)
-        X = np.einsum("blki,bji->lkj", dJv * self.masses[:, None, None, None], Jv)
-        Y = np.einsum("blki,bim,bjm->lkj", dJw, I0, Jw)
-        Z = np.einsum("bki,blim,bjm->lkj", Jw, dI0, Jw)
-        return X + X.transpose(0, 2, 1) + Y + Y.transpose(0, 2, 1) + Z
+        N, n = Jv.shape[0], Jv.shape[1]
+        # dJv[b, l, k] = d(column k of J_vb)/dq_l ; dJw likewise (batched matmuls: a few us each)
+        dJv = self._lower * _cross(z[None, :, None], Jv[:, None, :]) + self._upper * _cross(z[None, None, :], Jv[:, :, None])
+        dJw = self._lower * _cross(z[None, :, None], Jw[:, None, :])
+        W = Jw @ I0                                      # W[b, j] = I0_b J_wb column j (I0 symmetric)
+        X = (dJv * self.masses[:, None, None, None]).reshape(N, n * n, 3) @ Jv.transpose(0, 2, 1)
+        Y = dJw.reshape(N, n * n, 3) @ W.transpose(0, 2, 1)
+        # d(R I R^T)/dq_l = S(w_l) I0 - I0 S(w_l):  J_k^T (.) J_j = w_l . (W_j x J_k + W_k x J_j)
+        P = _cross(W[:, :, None], Jw[:, None, :])
+        Z = Jw @ (P + P.transpose(0, 2, 1, 3)).reshape(N, n * n, 3).transpose(0, 2, 1)
+        XY = (X + Y).sum(0).reshape(n, n, n)
+        return XY + XY.transpose(0, 2, 1) + Z.sum(0).reshape(n, n, n)
 
     def terms(self, q: Sequence[float], qd: Sequence[float]) -> DynamicsTerms:
         """D, C, g (and ∂D/∂q) at one state, sharing the kinematics."""
@@ -629,7 +628,7 @@ class NumericDynamics:
     def christoffel(self, q: Sequence[float]) -> np.ndarray:
         """(n, n, n) c[i, j, k] = c_ijk."""
         dD = self.dD(q)
-        return 0.5 * (dD.transpose(0, 2, 1) + dD.transpose(2, 1, 0) - dD.transpose(1, 2, 0))
+        return 0.5 * (dD.transpose(0, 2, 1) + dD.transpose(2, 0, 1) - dD.transpose(1, 2, 0))
 
     def tau(self, q: Sequence[float], qd: Sequence[float], qdd: Sequence[float]) -> np.ndarray:
         """(n,) D q̈ + C q̇ + g."""
@@ -637,8 +636,9 @@ class NumericDynamics:
         return t.D @ np.asarray(qdd, float) + t.C @ np.asarray(qd, float) + t.g
 
     def bias(self, q: Sequence[float], qd: Sequence[float], *, gravity: bool = True) -> np.ndarray:
-        """(n,) C q̇ + g via Newton-Euler with q̈ = 0 (cheaper than forming C)."""
-        return rnea(self.arm, q, qd, np.zeros(self.arm.n), gravity=gravity)
+        """(n,) C q̇ + g (g left out when gravity=False)."""
+        t = self.terms(q, qd)
+        return t.C @ np.asarray(qd, float) + (t.g if gravity else 0.0)
 
     def forward(self, q: Sequence[float], qd: Sequence[float], tau: Sequence[float], *, gravity: bool = True) -> np.ndarray:
         """(n,) q̈ = D⁻¹ (τ - C q̇ - g)."""
@@ -681,8 +681,10 @@ def numeric_dynamics(arm: Robot) -> NumericDynamics:
     revolute = np.array([arm.dh[r].joint == "R" for r in rows])
     moves = rows[None, :] <= np.arange(N)[:, None]
     l_idx, k_idx = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    lower = (l_idx < k_idx) & revolute[:, None]                 # z_l x J_k: joint l before k turns column k
-    upper = (l_idx >= k_idx) & revolute[None, :]                # z_k x J_l: the lever arm of column k changes
+    # (1, n, n, 1) float masks over (l, k): z_l x J_k when joint l comes before k (it turns column k),
+    # z_k x J_l when l >= k (the lever arm of revolute column k changes)
+    lower = ((l_idx < k_idx) & revolute[:, None]).astype(float)[None, :, :, None]
+    upper = ((l_idx >= k_idx) & revolute[None, :]).astype(float)[None, :, :, None]
     return NumericDynamics(
         arm=arm,
         masses=np.array([link.mass for link in arm.links], float),
@@ -722,17 +724,17 @@ def rnea(arm: Robot, q: Sequence[float], qd: Sequence[float], qdd: Sequence[floa
         w_prev = w
         if row.joint == "R":
             w = w_prev + qd[k] * z
-            dw = dw + qdd[k] * z + np.cross(w_prev, qd[k] * z)
-            a = a + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+            dw = dw + qdd[k] * z + _cross3(w_prev, qd[k] * z)
+            a = a + _cross3(dw, r) + _cross3(w, _cross3(w, r))
         elif row.joint == "P":
-            a = a + np.cross(dw, r) + np.cross(w, np.cross(w, r)) + 2 * np.cross(w, qd[k] * z) + qdd[k] * z
+            a = a + _cross3(dw, r) + _cross3(w, _cross3(w, r)) + 2 * _cross3(w, qd[k] * z) + qdd[k] * z
         else:
-            a = a + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+            a = a + _cross3(dw, r) + _cross3(w, _cross3(w, r))
         k += row.joint is not None
         link = arm.links[b]
         R = T[b + 1][:3, :3]
         p = R @ np.array(link.com) + o_next
-        ac = a + np.cross(dw, p - o_next) + np.cross(w, np.cross(w, p - o_next))
+        ac = a + _cross3(dw, p - o_next) + _cross3(w, _cross3(w, p - o_next))
         I0 = R @ np.array(link.inertia) @ R.T
         bodies.append((link.mass, p, ac, w.copy(), dw.copy(), I0))
     tau = np.zeros(arm.n)
@@ -742,7 +744,7 @@ def rnea(arm: Robot, q: Sequence[float], qd: Sequence[float], qdd: Sequence[floa
         m, p, ac, wb, dwb, I0 = bodies[b]
         o, o_next = T[b][:3, 3], T[b + 1][:3, 3]
         f = f_next + m * ac
-        n_ = n_next + np.cross(p - o, f) + np.cross(o_next - p, f_next) + I0 @ dwb + np.cross(wb, I0 @ wb)
+        n_ = n_next + _cross3(p - o, f) + _cross3(o_next - p, f_next) + I0 @ dwb + _cross3(wb, I0 @ wb)
         row = arm.dh[b]
         if row.joint is not None:
             k -= 1
