@@ -159,7 +159,7 @@ def _latex(expr: Any, names: dict | None = None) -> str:
         team_latex = None
     if team_latex is not None:
         try:
-            return team_latex(expr)
+            return team_latex(expr, symbol_names=names) if names else team_latex(expr)
         except Exception:  # noqa: BLE001 - a printer bug must not break the derivation
             pass
     return sp.latex(expr, symbol_names=names or {})
@@ -292,7 +292,8 @@ def _euler_lagrange(D: Any, V: Any, q: Sequence[sp.Symbol], _simplify) -> EulerL
     D = sp.Matrix(D)
     if D.shape != (n, n):
         raise ValueError(f"D must be {n} x {n} for {n} joint variables, got {D.shape[0]} x {D.shape[1]}")
-    if (D - D.T).applyfunc(sp.expand) != sp.zeros(n, n):
+    asym = [e for e in (D - D.T).applyfunc(sp.expand) if e != 0]
+    if asym and any(sp.simplify(e) != 0 for e in asym):
         raise ValueError("D must be symmetric")
     V = sp.sympify(V)
     taken = {s.name for s in D.free_symbols | V.free_symbols | set(q)}

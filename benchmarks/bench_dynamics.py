@@ -1,0 +1,127 @@
+"""Dynamics speed: the 2R derivation cold vs sympy.physics.mechanics, UR5 numeric D/C/g vs a plain
+Newton-Euler, and the cost of simulating the 2R at 1 kHz in real time.
+
+    /work/venv/bin/python benchmarks/bench_dynamics.py
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+OURS = """
+import time
+t0 = time.perf_counter()
+import robots, robots.dynamics
+t1 = time.perf_counter()
+d = robots.dynamics.derive(robots.load("planar2r"))
+t2 = time.perf_counter()
+assert len(d.steps) > 20 and d.eom.tau.shape == (2, 1)
+print(t2 - t1, t1 - t0)
+"""
+
+MECHANICS = """
+import time
+t0 = time.perf_counter()
+import sympy as sp
+from sympy.physics import mechanics as me
+t1 = time.perf_counter()
+q1, q2 = me.dynamicsymbols("q1 q2")
+l1, lc1, lc2, m1, m2, I1, I2, g = sp.symbols("l1 lc1 lc2 m1 m2 I1 I2 g", real=True)
+N = me.ReferenceFrame("N")
+A = N.orientnew("A", "Axis", [q1, N.z])
+B = A.orientnew("B", "Axis", [q2, A.z])
+O = me.Point("O")
+O.set_vel(N, 0)
+C1, E = O.locatenew("C1", lc1 * A.x), O.locatenew("E", l1 * A.x)
+C2 = E.locatenew("C2", lc2 * B.x)
+for P, base, frame in ((C1, O, A), (E, O, A), (C2, E, B)):
+    P.v2pt_theory(base, N, frame)
+b1 = me.RigidBody("b1", C1, A, m1, (me.inertia(A, 0, 0, I1), C1))
+b2 = me.RigidBody("b2", C2, B, m2, (me.inertia(B, 0, 0, I2), C2))
+b1.potential_energy = m1 * g * C1.pos_from(O).dot(N.y)
+b2.potential_energy = m2 * g * C2.pos_from(O).dot(N.y)
+eqs = me.LagrangesMethod(me.Lagrangian(N, b1, b2), [q1, q2]).form_lagranges_equations()
+t2 = time.perf_counter()
+assert eqs.shape == (2, 1)
+print(t2 - t1, t1 - t0)
+"""
+
+
+def _cold(code: str) -> tuple[float, float]:
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
+                         env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    derive, imports = map(float, out.stdout.split())
+    return derive, imports
+
+
+def _best(fn, number: int, repeat: int = 5) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / number)
+    return best
+
+
+def run() -> list[dict]:
+    sys.path.insert(0, str(ROOT))
+    import numpy as np
+
+    import robots
+    from robots.dynamics import numeric_dynamics, rnea
+    from robots.simulate import Simulator, _numeric_model
+
+    rows = []
+
+    # 1. the full 2R derivation with simplification, cold (fresh process), vs LagrangesMethod
+    ours, theirs = [], []
+    for _ in range(3):                      # interleaved, best of 3 (least disturbed by the machine)
+        ours.append(_cold(OURS))
+        theirs.append(_cold(MECHANICS))
+    o, t = min(ours), min(theirs)
+    rows.append({"name": "2R derivation cold, derive(planar2r) with every step + LaTeX", "value": o[0], "unit": "s",
+                 "baseline": t[0], "ratio": t[0] / o[0],
+                 "note": f"baseline: sympy.physics.mechanics LagrangesMethod (unsimplified) on the same arm, fresh process; "
+                         f"target < 0.5 s and ratio >= 1; imports excluded (ours {o[1]:.2f} s, mechanics {t[1]:.2f} s)"})
+
+    # 2. UR5: numeric D, C, g together per update vs plain Newton-Euler (tau only)
+    arm = robots.load("ur5")
+    dyn = numeric_dynamics(arm)
+    rng = np.random.default_rng(0)
+    q, qd, qdd = rng.uniform(-2, 2, size=(3, arm.n))
+    terms = dyn.terms(q, qd)
+    assert np.allclose(terms.D @ qdd + terms.C @ qd + terms.g, rnea(arm, q, qd, qdd), atol=1e-10)
+    t_terms = _best(lambda: dyn.terms(q, qd), 300)
+    t_rnea = _best(lambda: rnea(arm, q, qd, qdd), 300)
+    rows.append({"name": "UR5 D, C, g (+ dD/dq) per update, numeric_dynamics.terms", "value": t_terms * 1e6, "unit": "us/call",
+                 "baseline": t_rnea * 1e6, "ratio": t_terms / t_rnea,
+                 "note": "baseline: plain recursive Newton-Euler (tau only, one call), same numbers checked; "
+                         "ratio = times the cost of one RNEA; target < 1000 us"})
+    t_D = _best(lambda: dyn.D(q), 500)
+    rows.append({"name": "UR5 D(q) alone, numeric_dynamics.D", "value": t_D * 1e6, "unit": "us/call",
+                 "baseline": t_rnea * 1e6, "ratio": t_D / t_rnea, "note": "baseline: one plain RNEA"})
+
+    # 3. 2R simulation at 1 kHz: cost of one RK4 step as a fraction of real time (1 ms)
+    arm2 = robots.load("planar2r")
+    sim = Simulator(arm2, [0.5, 0.3], [1.0, -2.0])
+    t_step = _best(sim.step, 1000)
+    sim_numeric = Simulator(arm2, [0.5, 0.3], [1.0, -2.0], model=_numeric_model(arm2))
+    assert np.allclose(Simulator(arm2, [0.5, 0.3], [1.0, -2.0]).model.forward([0.5, 0.3], [1.0, -2.0], [0.0, 0.0], True),
+                       sim_numeric.model.forward([0.5, 0.3], [1.0, -2.0], [0.0, 0.0], True), atol=1e-10)
+    t_step_numeric = _best(sim_numeric.step, 200)
+    rows.append({"name": "2R RK4 step at 1 kHz, share of one core in real time", "value": 100 * t_step / 1e-3, "unit": "%",
+                 "baseline": 100 * t_step_numeric / 1e-3, "ratio": t_step_numeric / t_step,
+                 "note": f"one step {t_step * 1e6:.1f} us (lambdified, math backend); baseline: the same RK4 on "
+                         "numeric_dynamics (numpy) instead of the lambdified equations; target < 10 %"})
+    return rows
+
+
+if __name__ == "__main__":
+    for row in run():
+        print(f"{row['name']}: {row['value']:.4g} {row['unit']} (baseline {row['baseline']:.4g}, ratio {row['ratio']:.3g}) - {row['note']}")
