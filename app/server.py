@@ -15,6 +15,7 @@ import logging
 import secrets
 import socket
 import threading
+import time
 import traceback
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -72,6 +73,7 @@ class App:
         from . import panels  # noqa: PLC0415
 
         session = Session(self, client)
+        t0 = time.perf_counter()
         try:
             with session.lock:
                 with self.lock:
@@ -87,9 +89,12 @@ class App:
         except Exception as exc:  # noqa: BLE001
             session._report(exc, "building the tab")
             return
+        t1 = time.perf_counter()
         for name in EXTRA_VIEWS:
             _build_extra(session, name)
         session.ready = True
+        log.info("tab %d ready in %.2f s (robot view %.2f s, lesson/dynamics views %.2f s)", client.client_id,
+                 time.perf_counter() - t0, t1 - t0, time.perf_counter() - t1)
 
     def _on_disconnect(self, client: "viser.ClientHandle") -> None:
         with self.lock:
@@ -217,4 +222,19 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
     token = secrets.token_hex(3).upper() if presenter else None
     app = App(server, robot, token)
     app.attach()
+    threading.Thread(target=_warm_up, args=(robots.load(robot),), name="app-warm-up", daemon=True).start()
     return app
+
+
+def _warm_up(arm: robots.Robot) -> None:
+    """Load the first robot's meshes and the sympy printing in the background after start-up, so the
+    first tab does not wait for them (seconds on a busy machine)."""
+    from .scene import _mesh_parts  # noqa: PLC0415
+
+    try:
+        _mesh_parts(arm)
+        from . import mathview  # noqa: PLC0415
+
+        mathview.dh_table_html(arm)
+    except Exception:  # noqa: BLE001 - the tab will report it when it needs them
+        log.debug("warm-up failed", exc_info=True)

@@ -543,10 +543,11 @@ def format_readout(arm: robots.Robot, kin, readings) -> str:
         head = f"det J = {det:.4g}" + (f" {unit}" if unit else "")
     else:
         head = "det J: J is not square"
-    head += f" &nbsp;·&nbsp; manipulability = {kin.manipulability:.4g}"
+    mu = 0.0 if abs(kin.manipulability) < 1e-12 else kin.manipulability
+    head += f" &nbsp;·&nbsp; manipulability = {mu:.4g}"
     near = [r for r in readings if r.near]
     if near:
-        warn = "<br>".join(f"singular — {r.message}" for r in near)
+        warn = "<br>".join(f"singular — {_message(r)}" for r in near)
         body = f"<div style='color:#c62828;font-weight:700'>{warn}</div>"
     elif readings:
         closest = min(readings, key=lambda r: r.distance / max(r.factor.threshold, 1e-12))
@@ -555,6 +556,13 @@ def format_readout(arm: robots.Robot, kin, readings) -> str:
     else:
         body = ""
     return f"<div style='font-size:0.9em;padding:2px 0'><div>{head}</div>{body}</div>"
+
+
+def _message(r) -> str:
+    """``SingularityReading.message`` with rounding noise shown as 0 ("sin q5 = 0", not 1.2e-16)."""
+    value = 0.0 if abs(r.value) < 1e-12 else r.value
+    unit = f" {r.unit}" if r.unit else ""
+    return f"{r.kind} singularity: {r.label} = {value:.3g}{unit}"
 
 
 def singular_highlight(arm: robots.Robot, kind: str) -> tuple[list[int], list[int]]:
