@@ -128,7 +128,8 @@ def test_ur5_links_are_the_published_masses_and_centres_of_mass(ur5):
 
 def test_ur5_inertia_is_the_urdf_tensor_in_dh_axes(ur5):
     """The file's tensors are what tools/ur5_inertia.py prints, and they are the URDF diagonal
-    tensors up to a permutation of axes (same eigenvalues, the URDF masses agree with UR's)."""
+    tensors up to a permutation of axes (same eigenvalues, the URDF masses agree with UR's), except
+    the wrist links, whose 0.6 m cylinder radius (a typo for 0.06 m) is corrected."""
     spec = importlib.util.spec_from_file_location("ur5_inertia", ROOT / "tools" / "ur5_inertia.py")
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
@@ -139,6 +140,12 @@ def test_ur5_inertia_is_the_urdf_tensor_in_dh_axes(ur5):
         ixx, iyy, izz, ixy, ixz, iyz = row["inertia"]
         np.testing.assert_allclose(I, [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], rtol=0, atol=1e-15)
         urdf_I = np.asarray(links[row["link"]].inertial.inertia)
+        if row["link"] in tool.WRIST_LINKS:
+            # Solid cylinder about its centre, axis z: Izz = m r^2 / 2, Ixx = Iyy = m (3 r^2 + h^2) / 12;
+            # same m and h as the URDF's (r = 0.6 m) cylinder, radius 0.06 m.
+            m = link.mass
+            h2 = 12 * urdf_I[0, 0] / m - 3 * 0.6**2
+            urdf_I = np.diag([m * (3 * 0.06**2 + h2) / 12] * 2 + [m * 0.06**2 / 2])
         np.testing.assert_allclose(np.linalg.eigvalsh(I), np.linalg.eigvalsh(urdf_I), rtol=1e-12)
         assert links[row["link"]].inertial.mass == link.mass
 
@@ -167,6 +174,14 @@ def _mass_matrix(arm, q) -> np.ndarray:
         R = frames[i + 1][:3, :3]
         D += link.mass * Jv[i].T @ Jv[i] + Jw.T @ R @ np.array(link.inertia) @ R.T @ Jw
     return D
+
+
+def test_ur5_wrist_tensors_match_universal_robots_later_values(ur5):
+    """Universal Robots' own later description lists Ixx = Iyy = 0.0025599, Izz = 0.0021942 kg m^2 for
+    the UR5 wrists 1 and 2 (radius 0.06 m), not the kinetic ur_description's 0.111 / 0.219."""
+    for link in ur5.links[3:5]:
+        np.testing.assert_allclose(sorted(np.linalg.eigvalsh(np.array(link.inertia))),
+                                   [0.0021942, 0.0025599, 0.0025599], rtol=1e-4)
 
 
 def test_ur5_mass_matrix_is_symmetric_positive_definite(ur5):

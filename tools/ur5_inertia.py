@@ -11,8 +11,11 @@ Provenance of the numbers:
   R = R_0_i^T R_0_link, the constant rotation between the URDF link and DH frame i, computed by
   :mod:`robots.urdf` (checked constant over random configurations below).
 
-Caveat printed with the block: ur_description's wrist tensors come from cylinders of radius 0.6 m
-(the other links use 0.06 m), so they are about 100 times those of a real UR5 wrist.
+Correction: ur_description's three wrist tensors come from cylinders of radius 0.6 m, a typo (every
+other link uses 0.06 m, and a 0.6 m radius is ten times the real wrist), which makes them ~100 times
+too large. :func:`corrected_wrist_tensor` keeps each wrist cylinder's mass and length (solved from the
+URDF's own Ixx and Izz) and recomputes the tensor with radius 0.06 m; Universal Robots' later
+descriptions list the same corrected wrist values (Ixx = Iyy = 0.0025599, Izz = 0.0021942 kg m^2).
 """
 
 from __future__ import annotations
@@ -33,6 +36,26 @@ UR_COMS = ((0.0, -0.02561, 0.00193), (0.2125, 0.0, 0.11336), (0.15, 0.0, 0.0265)
            (0.0, -0.0018, 0.01634), (0.0, 0.0018, 0.01634), (0.0, 0.0, -0.001159))
 #: The URDF link carrying the body of DH frame i (i = 1..6).
 URDF_LINKS = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link")
+#: The links whose URDF cylinder radius is the 0.6 m typo, and the radius used instead (metres).
+WRIST_LINKS = ("wrist_1_link", "wrist_2_link", "wrist_3_link")
+WRIST_RADIUS_URDF, WRIST_RADIUS = 0.6, 0.06
+
+
+def corrected_wrist_tensor(diagonal: np.ndarray, mass: float) -> np.ndarray:
+    """(3, 3) diagonal cylinder tensor with radius 0.06 m instead of the URDF's 0.6 m.
+
+    The URDF cylinder has axis z: Izz = m r^2 / 2 and Ixx = Iyy = m (3 r^2 + h^2) / 12, so
+    h^2 = 12 Ixx / m - 3 r^2 with r = 0.6; the corrected tensor uses the same m and h with r = 0.06.
+
+    >>> corrected_wrist_tensor(np.array([0.111172755531, 0.111172755531, 0.21942]), 1.219).diagonal().round(7).tolist()
+    [0.0025599, 0.0025599, 0.0021942]
+    """
+    ixx, iyy, izz = (float(x) for x in diagonal)
+    if not (np.isclose(ixx, iyy) and np.isclose(izz, mass * WRIST_RADIUS_URDF**2 / 2, rtol=1e-3)):
+        raise ValueError(f"not the 0.6 m cylinder the correction is for: {diagonal}, m = {mass}")
+    h2 = 12 * ixx / mass - 3 * WRIST_RADIUS_URDF**2
+    side = mass * (3 * WRIST_RADIUS**2 + h2) / 12
+    return np.diag([side, side, mass * WRIST_RADIUS**2 / 2])
 
 
 def rotation_dh_link(arm: robots.Robot, i: int, link: str, samples: int = 20) -> np.ndarray:
@@ -69,7 +92,10 @@ def dh_inertias(arm: robots.Robot | None = None) -> list[dict]:
         inertial = by_name[link].inertial
         R = rotation_dh_link(arm, i, link)
         origin = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin, dtype=float)
-        I_urdf = origin[:3, :3] @ np.asarray(inertial.inertia, dtype=float) @ origin[:3, :3].T
+        tensor = np.asarray(inertial.inertia, dtype=float)
+        if link in WRIST_LINKS:
+            tensor = corrected_wrist_tensor(np.diag(tensor), float(inertial.mass))
+        I_urdf = origin[:3, :3] @ tensor @ origin[:3, :3].T
         I = R @ I_urdf @ R.T
         I[I == 0.0] = 0.0  # no "-0.0" in the file
         out.append({
@@ -83,7 +109,7 @@ def dh_inertias(arm: robots.Robot | None = None) -> list[dict]:
 
 
 def _num(x: float) -> str:
-    return "0" if x == 0 else repr(float(x))
+    return "0" if x == 0 else repr(float(f"{x:.12g}"))
 
 
 def toml_block(rows: list[dict]) -> str:
@@ -93,8 +119,8 @@ def toml_block(rows: list[dict]) -> str:
         "# inertia [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] about the centre of mass, kg m^2: UR publishes none for the",
         "# CB3 UR5; these are ros-industrial ur_description's <inertial> tensors (cylinder approximations,",
         "# robots/meshes/ur5/ur5_robot.urdf) rotated into DH frame axes (I_dh = R I_urdf R^T, R = R_0i^T R_0link).",
-        "# Caveat: ur_description's wrist cylinders have radius 0.6 m (the other links 0.06 m), so the three",
-        "# wrist tensors are ~100x a real UR5 wrist's. They are used as published, not corrected.",
+        "# Correction: ur_description's three wrist cylinders have radius 0.6 m, a typo (the other links use",
+        "# 0.06 m); their tensors are recomputed with 0.06 m, same mass and length (tools/ur5_inertia.py).",
     ]
     for r in rows:
         R = r["R"].astype(int).tolist()
