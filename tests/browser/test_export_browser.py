@@ -88,10 +88,10 @@ def test_export_writes_a_self_contained_page_and_a_recording(exported):
 def test_recorded_frames_are_the_forward_kinematics_of_each_pose(exported):
     doc = read_viser_file(exported / "scene.viser")
     arm = robots.load("ur5")
-    assert doc["durationSeconds"] > 0
     messages = doc["messages"]
     times = sorted({t for t, _ in messages})
-    assert len(times) == len(POSES_DEG) + (1 if len(POSES_DEG) > 1 else 0)  # one stamp per pose + the final hold
+    assert len(times) == len(POSES_DEG)  # the scene at t = 0, then one batch of pose updates per pose
+    assert doc["durationSeconds"] == pytest.approx(len(POSES_DEG) * 1.5)  # each pose is held 1.5 s
     for t, pose in zip(times, POSES_DEG):
         q = [math.radians(float(v)) for v in pose.split(",")]
         T = robots.fk(arm, q)
