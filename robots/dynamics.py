@@ -292,7 +292,8 @@ def _euler_lagrange(D: Any, V: Any, q: Sequence[sp.Symbol], _simplify) -> EulerL
     D = sp.Matrix(D)
     if D.shape != (n, n):
         raise ValueError(f"D must be {n} x {n} for {n} joint variables, got {D.shape[0]} x {D.shape[1]}")
-    asym = [e for e in (D - D.T).applyfunc(sp.expand) if e != 0]
+    asym = [sp.expand(D[i, j] - D[j, i]) for i in range(n) for j in range(i + 1, n) if D[i, j] != D[j, i]]
+    asym = [e for e in asym if e != 0]
     if asym and any(sp.simplify(e) != 0 for e in asym):
         raise ValueError("D must be symmetric")
     V = sp.sympify(V)
@@ -429,7 +430,9 @@ def _require_dynamics_data(arm: Robot) -> None:
 def derive(arm: Robot, *, simplify: bool = True) -> Derivation:
     """Symbolic dynamics of a DH robot from its ``[[links]]`` data (Spong 7.4), every step kept.
 
-    simplify=False skips trigsimp (for big arms: the UR5's raw D takes ~0.3 s, simplified minutes).
+    simplify=False skips the trigonometric simplification (faster for mid-size arms, results not in
+    textbook form).  For the UR5 the symbolic route takes minutes either way (the Christoffel symbols
+    of its 113k-operation D): use :func:`numeric_dynamics` for numbers.
 
     >>> import robots
     >>> d = derive(robots.load("planar2r"))
@@ -443,14 +446,14 @@ def derive(arm: Robot, *, simplify: bool = True) -> Derivation:
 
     _require_dynamics_data(arm)
     simp = _simplify if simplify else (lambda e: e)
-    syms = parameter_symbols = symbolic.parameter_symbols(arm)
+    syms = symbolic.parameter_symbols(arm)
     names = set(syms)
     q = symbolic.joint_symbols(arm)
     T = _frames(arm, simp)
     n = arm.n
 
     def sym(text):
-        return parse(str(text), names).to_sympy(parameter_symbols)
+        return parse(str(text), names).to_sympy(syms)
 
     gvec = sp.Matrix([sym(t) for t in arm.gravity_source])
     rows = arm.joint_rows
