@@ -34,7 +34,7 @@ from .model import Robot
 
 __all__ = ["dh_table_mathml", "latex", "latex_to_mathml", "mathml", "numeric_matrix_mathml"]
 
-_JOINT = re.compile(r"q(\d+)")
+_JOINT = re.compile(r"(?:q|theta)(\d+)")  # joint angles: q1, q2 ... (or theta1, theta2 ...)
 # Rate symbols: q1 -> qd1 / qdd1 (robots.dynamics), theta1 -> thetad1, x -> xd ...
 _RATE = re.compile(r"(q|theta|phi|psi|x|y|z|s)(dd|d)(_*)(\d*)")
 

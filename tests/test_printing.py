@@ -43,6 +43,8 @@ def tags(root: ET.Element, name: str) -> list[ET.Element]:
     (qdd1, r"\ddot{q}_{1}"),
     (qd2**2, r"\dot{q}_{2}^{2}"),
     (sp.Symbol("theta"), r"\theta"),
+    (sp.cos(sp.Symbol("theta1") + sp.Symbol("theta2")), "c_{12}"),  # Spong's theta_i names too
+    (sp.Symbol("thetad1"), r"\dot{\theta}_{1}"),
     (sp.Symbol("alpha"), r"\alpha"),
     (sp.Symbol("d1"), "d_{1}"),  # a parameter named d1 is not a rate
     (sp.cos(q1 - q2), r"\cos{\left(q_{1} - q_{2} \right)}"),  # only sums of joint angles are shortened
