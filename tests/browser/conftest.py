@@ -5,7 +5,7 @@ per-page console-error collection.
   waited for until HTTP 200, always stopped afterwards, even when a test fails);
 * ``browser``: one headless Chromium for the whole session (``/usr/bin/chromium``, never
   ``playwright install``); every browser test is skipped with a clear reason if it is missing;
-* ``new_page``: a factory for fresh tabs (each its own browser context, i.e. its own viser client);
+* ``new_page``: a factory for fresh tabs (each its own viser client; see its docstring);
   console errors and uncaught page errors on any of them fail the test at teardown.
 """
 
@@ -82,29 +82,37 @@ def presenter_app():
 
 
 @pytest.fixture
-def new_page(browser):
-    """``new_page()`` -> a fresh tab (own browser context, so its own viser client) of 1280x800.
+def new_page(browser, playwright_instance):
+    """``new_page()`` -> a fresh tab (its own viser client) of 1024x720.
 
-    Console errors and page errors on any page it made fail the test when the test ends."""
-    contexts = []
-    logs: list[tuple[object, ConsoleLog]] = []
+    The first tab of a test uses the session's browser; every further tab gets a browser of its own,
+    because with software WebGL one Chromium GPU process rendering the UR5 in one tab starves the
+    next tab's page setup for minutes.  Console errors and page errors on any tab fail the test when
+    it ends."""
+    contexts, own_browsers = [], []
+    logs: list[ConsoleLog] = []
 
-    def make(*, width: int = 1280, height: int = 800):
-        context = browser.new_context(viewport={"width": width, "height": height})
+    def make(*, width: int = 1024, height: int = 720):
+        host = browser
+        if contexts:
+            host = launch(playwright_instance)
+            own_browsers.append(host)
+        context = host.new_context(viewport={"width": width, "height": height})
         contexts.append(context)
         page = context.new_page()
-        logs.append((page, ConsoleLog().attach(page)))
-        page.console_log = logs[-1][1]
+        logs.append(ConsoleLog().attach(page))
         return page
 
     yield make
     errors = [
-        f"tab {i}: {error}"
-        for i, (_page, log) in enumerate(logs)
+        f"tab {i + 1}: {error}"
+        for i, log in enumerate(logs)
         for error in log.errors
         if not any(ignored in error for ignored in IGNORED_CONSOLE_ERRORS)
     ]
     for context in contexts:
         context.close()
+    for own in own_browsers:
+        own.close()
     if errors:
         pytest.fail("browser console errors:\n" + "\n".join(errors), pytrace=False)

@@ -15,14 +15,17 @@ import pytest
 import robots
 from tests.support.browser import (
     TRACEBACK,
+    choose_option,
     open_app,
     page_text,
     set_slider,
     slider_labels,
     slider_row,
     slider_value,
+    wait_slider_count,
     text_containing,
     wait_slider_value,
+    wait_text_containing,
 )
 
 pytestmark = pytest.mark.browser
@@ -32,23 +35,14 @@ LABELS = [f"{label} [deg]" for label in UR5.joint_labels]
 HOME_DEG = [math.degrees(q) for q in UR5.home]
 
 
-def _readout(page) -> str:
-    """Text of the Jacobian readout: the smallest element containing ``det J``."""
-    return text_containing(page, "det J")
+READOUT = "det J"
+"""The Jacobian readout is found as the smallest button-free element whose text contains this (and more)."""
 
 
-def _wait_readout_change(page, before: str) -> str:
-    page.wait_for_function(
-        """before => { let best = null;
-            for (const el of document.querySelectorAll('body *')) {
-                const t = el.innerText || '';
-                if (t.includes('det J') && (best === null || t.length < best.length)) best = t;
-            }
-            return best !== null && best !== before; }""",
-        arg=before,
-        timeout=30_000,
-    )
-    return _readout(page)
+def _open(page, url: str, n: int = UR5.n) -> str:
+    """Load the app, wait for ``n`` sliders and the Jacobian readout; return the readout text."""
+    open_app(page, url, sliders=n)
+    return wait_text_containing(page, READOUT)
 
 
 def _assert_no_traceback(page) -> None:
@@ -57,84 +51,80 @@ def _assert_no_traceback(page) -> None:
     assert match is None, f"traceback text on the page: ...{text[max(0, match.start() - 200):match.end() + 400]}"
 
 
-def test_page_loads_with_ur5_joint_sliders(app, new_page):
+def test_page_loads_with_ur5_sliders_at_home_and_switches_robot(app, new_page):
     page = new_page()
-    open_app(page, app.url, sliders=UR5.n)
+    readout = _open(page, app.url)
     labels = slider_labels(page)
-    for label in LABELS:
-        assert labels.count(label) == 1, f"slider {label!r} missing or repeated; sliders: {labels}"
+    assert labels == LABELS, f"the UR5 sliders, in joint order, labelled from the robot file: {labels}"
     for button in ("Home", "Zero", "Random"):
         assert page.get_by_role("button", name=button, exact=True).count() == 1, f"no {button!r} button"
-    assert "det J" in page_text(page)
-    _assert_no_traceback(page)
+    assert "det J" in readout
+    assert text_containing(page, READOUT, "singular") == "", "the home pose is regular, yet reported singular"
 
-
-def test_sliders_start_at_home_pose_in_degrees(app, new_page):
-    page = new_page()
-    open_app(page, app.url, sliders=UR5.n)
     shown = [slider_value(page, label) for label in LABELS]
     assert shown == pytest.approx(HOME_DEG, abs=1e-6), "sliders must show the robot file's home pose in degrees"
     boxes = [float(slider_row(page, label).locator("input.mantine-NumberInput-input").input_value()) for label in LABELS]
-    assert boxes == pytest.approx(HOME_DEG, abs=1e-6)
+    assert boxes == pytest.approx(HOME_DEG, abs=1e-6), "the number boxes must show degrees too"
+    _assert_no_traceback(page)
+
+    # The robot dropdown: the planar 2R brings its own two sliders at its own home pose.
+    planar = robots.load("planar2r")
+    planar_labels = [f"{label} [deg]" for label in planar.joint_labels]
+    choose_option(page, "Robot", "planar2r")
+    wait_slider_count(page, planar.n)
+    assert slider_labels(page) == planar_labels
+    home = [math.degrees(q) for q in planar.home]
+    assert [slider_value(page, label) for label in planar_labels] == pytest.approx(home)
+    wait_text_containing(page, READOUT, "sin q2")  # planar 2R: det J = l1 l2 sin q2
+    _assert_no_traceback(page)
 
 
 def test_q5_zero_reports_wrist_singularity(app, new_page):
     page = new_page()
-    open_app(page, app.url, sliders=UR5.n)
-    before = _readout(page)
-    assert "det J" in before
-    assert "wrist singularity" not in before, f"home pose is not wrist-singular, readout says: {before!r}"
+    before = _open(page, app.url)
+    assert text_containing(page, READOUT, "wrist singularity") == "", f"home is not wrist-singular: {before!r}"
 
     set_slider(page, LABELS[4], 0.0)
-    after = _wait_readout_change(page, before)
-    # The factor of det J that vanishes: sin q5 (UR5 det J = a2 a3 s3 s5 (...)).
-    page.wait_for_function(
-        """() => [...document.querySelectorAll('body *')].some(el => {
-            const t = el.innerText || '';
-            return t.includes('det J') && t.includes('singular') && t.includes('wrist') && t.includes('sin q5'); })""",
-        timeout=30_000,
-    )
-    assert "singular" in page_text(page) and "wrist" in page_text(page), after
+    # The factor of det J that vanishes: sin q5 (UR5 det J = a2 a3 s3 s5 (...)), named with its kind.
+    after = wait_text_containing(page, READOUT, "singular", "wrist", "sin q5", changed_from=before)
+    assert "det J" in after
     _assert_no_traceback(page)
 
 
 def test_tabs_keep_their_own_pose_by_default(app, new_page):
     first, second = new_page(), new_page()
-    open_app(first, app.url, sliders=UR5.n)
-    open_app(second, app.url, sliders=UR5.n)
+    before_first = _open(first, app.url)
+    before_second = _open(second, app.url)
 
-    before = _readout(first)
     set_slider(first, LABELS[1], -45.0)
-    _wait_readout_change(first, before)  # the server has handled the first tab's move
+    wait_text_containing(first, READOUT, changed_from=before_first)  # the server has handled tab 1's move
 
     # A round trip through the second tab: once its own move is reflected, anything the server
     # would have pushed to it because of the first tab's move has been pushed too.
-    before = _readout(second)
     set_slider(second, LABELS[2], 45.0)
-    _wait_readout_change(second, before)
+    wait_text_containing(second, READOUT, changed_from=before_second)
     assert slider_value(second, LABELS[1]) == pytest.approx(HOME_DEG[1]), "tab 2 followed tab 1's q2"
     assert slider_value(first, LABELS[2]) == pytest.approx(HOME_DEG[2]), "tab 1 followed tab 2's q3"
 
     late = new_page()  # a tab opened afterwards starts at home, not at another tab's pose
-    open_app(late, app.url, sliders=UR5.n)
+    _open(late, app.url)
     assert [slider_value(late, label) for label in LABELS] == pytest.approx(HOME_DEG)
 
 
 def test_presenter_drives_and_follower_follows(presenter_app, new_page):
     assert presenter_app.token, "presenter mode must print 'presenter token: XXXX'"
     presenter, follower = new_page(), new_page()
-    open_app(presenter, presenter_app.url, sliders=UR5.n)
-    open_app(follower, presenter_app.url, sliders=UR5.n)
+    _open(presenter, presenter_app.url)
+    _open(follower, presenter_app.url)
 
     token_box = slider_row(presenter, "Presenter token").locator("input")
     token_box.fill(presenter_app.token)
     token_box.press("Enter")
 
-    # Keep moving until the follower shows it: the token is handled asynchronously, and a move made
-    # before it is accepted may be (rightly) ignored. Bounded by the waits' own timeouts.
-    target = 40.0
-    set_slider(presenter, LABELS[0], target)
-    wait_slider_value(follower, LABELS[0], target)
+    # set_slider waits for the number box to be editable, i.e. for the token to be accepted.
+    set_slider(presenter, LABELS[0], 40.0)
+    wait_slider_value(follower, LABELS[0], 40.0)
     set_slider(presenter, LABELS[4], 0.0)
     wait_slider_value(follower, LABELS[4], 0.0)
+    wait_text_containing(follower, READOUT, "singular", "wrist")  # the follower's readout follows too
     _assert_no_traceback(follower)

@@ -31,7 +31,7 @@ LAUNCH_ARGS = (
 )
 """Chromium flags that work headless on this kind of machine (software WebGL, no network chatter)."""
 
-TIMEOUT_MS = 30_000
+TIMEOUT_MS = 60_000
 """Upper bound for any single DOM wait (software WebGL can stall the page for seconds)."""
 
 TRACEBACK = re.compile(r"Traceback \(most recent call last\)|File \"[^\"]+\", line \d+")
@@ -91,7 +91,7 @@ def slider_labels(page) -> list[str]:
 
 
 def slider_row(page, label: str):
-    """Locator of the Mantine flex row holding the slider labelled exactly ``label``."""
+    """Locator of the Mantine flex row holding the input (slider, text, dropdown) labelled exactly ``label``."""
     return page.locator(
         f"xpath=//label[normalize-space(.)={xpath_literal(label)}]"
         "/ancestor::div[contains(concat(' ', @class, ' '), ' mantine-Flex-root ')][1]"
@@ -114,7 +114,7 @@ def set_slider(page, label: str, value: float) -> None:
 def wait_slider_value(page, label: str, value: float, *, tolerance: float = 1e-6) -> None:
     """Wait until the thumb of slider ``label`` reports ``value`` (within ``tolerance``)."""
     thumb = slider_row(page, label).locator("[role=slider]")
-    thumb.wait_for(timeout=TIMEOUT_MS)
+    thumb.wait_for(state="attached", timeout=TIMEOUT_MS)  # a disabled (follower) thumb is hidden
     thumb.evaluate(
         """(el, [want, tol, timeout]) => new Promise((resolve, reject) => {
             const ok = () => Math.abs(parseFloat(el.getAttribute('aria-valuenow')) - want) <= tol;
@@ -129,8 +129,30 @@ def wait_slider_value(page, label: str, value: float, *, tolerance: float = 1e-6
 
 
 def click_button(page, text: str) -> None:
-    """Click the viser button whose text is exactly ``text``."""
-    page.get_by_role("button", name=text, exact=True).click(timeout=TIMEOUT_MS)
+    """Click the viser button whose text is exactly ``text``.
+
+    ``force``: Playwright's "stable" check waits for quiet animation frames, which a page rendering
+    software WebGL may not give for a long time; the button is still there and clickable."""
+    button = page.get_by_role("button", name=text, exact=True)
+    button.wait_for(timeout=TIMEOUT_MS)
+    button.click(force=True, timeout=TIMEOUT_MS)
+
+
+def choose_option(page, label: str, option: str) -> None:
+    """Pick ``option`` in the viser dropdown (Mantine Select) labelled ``label``."""
+    row_input = slider_row(page, label).locator("input.mantine-Select-input")
+    row_input.wait_for(timeout=TIMEOUT_MS)
+    row_input.click(force=True, timeout=TIMEOUT_MS)
+    choice = page.get_by_role("option", name=option, exact=True)
+    choice.wait_for(timeout=TIMEOUT_MS)
+    choice.click(force=True, timeout=TIMEOUT_MS)
+
+
+def wait_slider_count(page, n: int) -> None:
+    """Wait until exactly ``n`` slider thumbs are on the page."""
+    page.wait_for_function(
+        "n => document.querySelectorAll('[role=slider]').length === n", arg=n, timeout=TIMEOUT_MS
+    )
 
 
 def wait_text(page, *needles: str, within: str = "body") -> None:
@@ -143,18 +165,38 @@ def wait_text(page, *needles: str, within: str = "body") -> None:
     )
 
 
-def text_containing(page, needle: str) -> str:
-    """innerText of the smallest element whose text contains ``needle`` ('' if none)."""
+SMALLEST_CONTAINING = """const smallest = (needle, also = []) => { let best = null;
+    for (const el of document.querySelectorAll('body *')) {
+        if (el.closest('button') || el.querySelector('button')) continue;
+        const t = el.innerText || '';
+        if (!t.includes(needle) || t.trim() === needle || !also.every(a => t.includes(a))) continue;
+        if (best === null || t.length < best.length) best = t;
+    }
+    return best; };"""
+"""JavaScript defining ``smallest(needle, also)``: the innerText of the smallest element whose text
+contains ``needle``, more than just ``needle`` (a folder titled "det J" gives way to the readout under
+it) and every string in ``also``; elements in or around buttons never count (so neither a
+"Derive det J" button nor a panel holding "Jump to wrist singularity" buttons does); null if none."""
+
+
+def text_containing(page, needle: str, *also: str) -> str:
+    """innerText of the smallest button-free element containing ``needle`` and ``also`` ('' if none)."""
     return page.evaluate(
-        """needle => { let best = null;
-            for (const el of document.querySelectorAll('body *')) {
-                if (el.children.length > 0 && !el.innerText) continue;
-                const t = el.innerText || '';
-                if (t.includes(needle) && (best === null || t.length < best.length)) best = t;
-            }
-            return best || ''; }""",
-        needle,
+        "([needle, also]) => { " + SMALLEST_CONTAINING + " return smallest(needle, also) || ''; }", [needle, list(also)]
     )
+
+
+def wait_text_containing(page, needle: str, *also: str, changed_from: str | None = None) -> str:
+    """Wait until :func:`text_containing` finds an element for ``needle`` and ``also`` whose text
+    (if ``changed_from`` is given) differs from ``changed_from``; return that text."""
+    page.wait_for_function(
+        "([needle, also, before]) => { " + SMALLEST_CONTAINING + """
+            const t = smallest(needle, also);
+            return t !== null && (before === null || t !== before); }""",
+        arg=[needle, list(also), changed_from],
+        timeout=TIMEOUT_MS,
+    )
+    return text_containing(page, needle, *also)
 
 
 def page_text(page) -> str:

@@ -39,6 +39,7 @@ __all__ = [
     "rss_mb",
     "slider_by_prefix",
     "wait_sliders",
+    "tracebacks",
 ]
 
 
@@ -74,6 +75,15 @@ def rss_mb(pid: int) -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024.0
     raise RuntimeError(f"no VmRSS for pid {pid}")
+
+
+def tracebacks(log: str) -> list[str]:
+    """The Python tracebacks in an app's output, except those of an optional view that failed to
+    build (``<module>.build failed:``): the app shows those in their own tab by design, and they
+    come from that view's code, not from what a load or fault test does."""
+    lines = log.splitlines()
+    return ["\n".join(lines[max(0, i - 1): i + 12]) for i, line in enumerate(lines)
+            if "Traceback (most recent call last)" in line and not (i and "build failed" in lines[i - 1])]
 
 
 def percentile(values: list[float], p: float) -> float:
