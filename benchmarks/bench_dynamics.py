@@ -17,11 +17,11 @@ OURS = """
 import time
 t0 = time.perf_counter()
 import robots, robots.dynamics
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 d = robots.dynamics.derive(robots.load("planar2r"))
-t2 = time.perf_counter()
+t2, c2 = time.perf_counter(), time.process_time()
 assert len(d.steps) > 20 and d.eom.tau.shape == (2, 1)
-print(t2 - t1, t1 - t0)
+print(c2 - c1, t2 - t1, t1 - t0)
 """
 
 MECHANICS = """
@@ -29,7 +29,7 @@ import time
 t0 = time.perf_counter()
 import sympy as sp
 from sympy.physics import mechanics as me
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 q1, q2 = me.dynamicsymbols("q1 q2")
 l1, lc1, lc2, m1, m2, I1, I2, g = sp.symbols("l1 lc1 lc2 m1 m2 I1 I2 g", real=True)
 N = me.ReferenceFrame("N")
@@ -46,17 +46,18 @@ b2 = me.RigidBody("b2", C2, B, m2, (me.inertia(B, 0, 0, I2), C2))
 b1.potential_energy = m1 * g * C1.pos_from(O).dot(N.y)
 b2.potential_energy = m2 * g * C2.pos_from(O).dot(N.y)
 eqs = me.LagrangesMethod(me.Lagrangian(N, b1, b2), [q1, q2]).form_lagranges_equations()
-t2 = time.perf_counter()
+t2, c2 = time.perf_counter(), time.process_time()
 assert eqs.shape == (2, 1)
-print(t2 - t1, t1 - t0)
+print(c2 - c1, t2 - t1, t1 - t0)
 """
 
 
-def _cold(code: str) -> tuple[float, float]:
+def _cold(code: str) -> tuple[float, float, float]:
+    """(CPU s, wall s, import wall s) of the derivation in a fresh process."""
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
-    derive, imports = map(float, out.stdout.split())
-    return derive, imports
+    cpu, wall, imports = map(float, out.stdout.split())
+    return cpu, wall, imports
 
 
 def _best(fn, number: int, repeat: int = 5) -> float:
@@ -85,10 +86,11 @@ def run() -> list[dict]:
         ours.append(_cold(OURS))
         theirs.append(_cold(MECHANICS))
     o, t = min(ours), min(theirs)
-    rows.append({"name": "2R derivation cold, derive(planar2r) with every step + LaTeX", "value": o[0], "unit": "s",
+    rows.append({"name": "2R derivation cold, derive(planar2r) with every step + LaTeX (CPU time)", "value": o[0], "unit": "s",
                  "baseline": t[0], "ratio": t[0] / o[0],
-                 "note": f"baseline: sympy.physics.mechanics LagrangesMethod (unsimplified) on the same arm, fresh process; "
-                         f"target < 0.5 s and ratio >= 1; imports excluded (ours {o[1]:.2f} s, mechanics {t[1]:.2f} s)"})
+                 "note": f"baseline: sympy.physics.mechanics LagrangesMethod (unsimplified) on the same arm, fresh process, "
+                         f"best of 3 interleaved; target < 0.5 s and ratio >= 1; wall {o[1]:.2f} s vs {t[1]:.2f} s; "
+                         f"imports excluded (ours {o[2]:.2f} s, mechanics {t[2]:.2f} s wall)"})
 
     # 2. UR5: numeric D, C, g together per update vs plain Newton-Euler (tau only)
     arm = robots.load("ur5")

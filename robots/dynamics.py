@@ -199,17 +199,71 @@ def _trig_sum(e: sp.Expr) -> sp.Expr:
     """A purely trigonometric sum (cos q1 cos(q1+q2) + sin q1 sin(q1+q2)) in its shortest form (cos q2)."""
     if not _has_trig_products(e):
         return e
-    from sympy.simplify.fu import TR8
-
-    out = TR8(e)  # products to sums: sin q1 sin(q1+q2) + cos q1 cos(q1+q2) -> cos q2, sin^2 + cos^2 -> 1
+    out = _products_to_sums(e)  # sin q1 sin(q1+q2) + cos q1 cos(q1+q2) -> cos q2, sin^2 + cos^2 -> 1
     candidates = [out, e]
     if any(_multiple_angle(f.args[0]) for f in out.atoms(sp.sin, sp.cos)) and not _too_big(e, 60):
         candidates.insert(0, sp.fu(e))  # cos(2 q2) is rarely the textbook's form: try sin^2 q2 too
     return min(candidates, key=sp.count_ops)
 
 
+def _products_to_sums(e: sp.Expr) -> sp.Expr:
+    """Rewrite a sum of products of sines and cosines as a linear combination of sin/cos of sums of
+    angles (what sympy's TR8 does, ~10x cheaper: no tree rewriting, just the four identities)."""
+    acc: dict[tuple[str, sp.Expr], sp.Expr] = {}
+    for term in sp.Add.make_args(e):
+        series = [(sp.S.One, "1", sp.S.Zero)]          # (coefficient, "cos" | "sin" | "1", argument)
+        for factor in sp.Mul.make_args(term):
+            base, exp = factor.as_base_exp()
+            if isinstance(base, (sp.sin, sp.cos)) and exp.is_Integer and exp > 0:
+                kind = "sin" if isinstance(base, sp.sin) else "cos"
+                for _ in range(int(exp)):
+                    series = [x for c, k, a in series for x in _times(c, k, a, kind, base.args[0])]
+            else:
+                series = [(c * factor, k, a) for c, k, a in series]
+        for c, k, a in series:
+            if k == "1" or (k == "cos" and a == 0):
+                key = ("1", sp.S.Zero)
+            elif k == "sin" and a == 0:
+                continue
+            else:
+                if a.could_extract_minus_sign():
+                    a, c = -a, (-c if k == "sin" else c)
+                key = (k, a)
+            acc[key] = acc.get(key, sp.S.Zero) + c
+    out = []
+    for (k, a), c in acc.items():
+        c = sp.expand(c)
+        if c != 0:
+            out.append(c if k == "1" else c * (sp.sin(a) if k == "sin" else sp.cos(a)))
+    return sp.Add(*out)
+
+
+def _times(c, k, a, kind, b):
+    """(c * k(a)) * kind(b) as a list of (coefficient, kind, argument)."""
+    half = c / 2
+    if k == "1":
+        return [(c, kind, b)]
+    if k == "cos" and kind == "cos":
+        return [(half, "cos", a - b), (half, "cos", a + b)]
+    if k == "sin" and kind == "sin":
+        return [(half, "cos", a - b), (-half, "cos", a + b)]
+    if k == "sin":                                     # sin a cos b
+        return [(half, "sin", a + b), (half, "sin", a - b)]
+    return [(half, "sin", a + b), (-half, "sin", a - b)]   # cos a sin b
+
+
 def _multiple_angle(arg: sp.Expr) -> bool:
     return any(c.is_Integer and abs(c) > 1 for c in arg.as_coefficients_dict().values())
+
+
+def _common_factor(coefficients: Sequence[sp.Expr], variables: Sequence[sp.Symbol]) -> sp.Expr:
+    """Σ c_i x_i, written h (x_1 + x_2) when the nonzero c_i are all ±h (Spong's C_12 = h (q̇1 + q̇2))."""
+    terms = [(c, x) for c, x in zip(coefficients, variables) if c != 0]
+    if len(terms) > 1:
+        h = terms[0][0]
+        if all(c == h or c == -h for c, _ in terms):
+            return h * sp.Add(*(x if c == h else -x for c, x in terms))
+    return sp.Add(*(c * x for c, x in terms))
 
 
 def _has_trig_products(e: sp.Expr) -> bool:
@@ -322,7 +376,7 @@ def _euler_lagrange(D: Any, V: Any, q: Sequence[sp.Symbol], _simplify) -> EulerL
                       + tex(L), "lagrangian", "L", K - V, L))
 
     # 2. dL/dqd_k = sum_j d_kj qd_j
-    p = [sp.expand(sp.diff(L, qd[k])) for k in range(n)]
+    p = [sp.diff(L, qd[k]) for k in range(n)]
     for k in range(n):
         sym = rf"\frac{{\partial L}}{{\partial {names[qd[k]]}}}"
         steps.append(Step(f"Generalised momentum dL/d{qd[k].name}", sym + rf" = \sum_j d_{{{idx(k)}j}}\,\dot{{q}}_j = "
@@ -375,7 +429,7 @@ def _euler_lagrange(D: Any, V: Any, q: Sequence[sp.Symbol], _simplify) -> EulerL
                           None, None))
 
     # 6. C(q, qd)
-    C = sp.Matrix(n, n, lambda k, j: sp.factor_terms(_simplify(sum(c[i][j][k] * qd[i] for i in range(n)))))
+    C = sp.Matrix(n, n, lambda k, j: _common_factor([c[i][j][k] for i in range(n)], qd))
     steps.append(Step("Coriolis and centrifugal matrix C(q, q̇)", r"C_{kj} = \sum_i c_{ijk}\,\dot{q}_i, \quad C(q, \dot{q}) = " + tex(C),
                       "coriolis", "C", None, C))
 
