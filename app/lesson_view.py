@@ -173,9 +173,12 @@ class LessonView:
         h["prev"].disabled = self.step_index == 0
         h["next"].disabled = self.step_index == len(lesson.steps) - 1
         self._show_exercise(self.exercise)
-        s.run_in_background(lambda: _store().mark_seen(self.student_id(), lesson.id, self.step_index),
-                            on_done=lambda p: self._update_progress(p), timeout_s=10.0,
-                            on_error=lambda exc: self._progress_problem(exc))
+        if apply:  # opening the tab records nothing; a step the student navigated to counts as seen
+            s.run_in_background(lambda: _store().mark_seen(self.student_id(), lesson.id, self.step_index),
+                                on_done=lambda p: self._update_progress(p), timeout_s=10.0,
+                                on_error=lambda exc: self._progress_problem(exc))
+        else:
+            self._update_progress(None)
 
     def _show_exercise(self, ex: Exercise | None) -> None:
         h = self.handles
@@ -291,6 +294,8 @@ class LessonView:
         lesson, h = self.lesson, self.handles
         if p is None or lesson is None or lesson.broken:
             h["progress"].value = 0.0
+            h["progress_text"].content = _box("<small>Type your name to keep your progress; "
+                                              "Next or a step from the list starts the lesson.</small>")
             return
         h["progress"].value = 100.0 * p.fraction(lesson.id, len(lesson.steps))
         ex_ids = [st.exercise for st in lesson.steps if st.exercise]
@@ -322,6 +327,7 @@ def _box(body: str) -> str:
     return f"<div style='{_STYLE}'>{body}</div>"
 
 
+@lru_cache(maxsize=1024)
 def _safe_html(text: str) -> str:
     try:
         return to_html(text)
