@@ -138,8 +138,13 @@ def mathml(expr_or_latex: Any, *, display: bool = True, short: bool = True) -> s
     >>> '<mtable>' in mathml(sp.eye(2))
     True
     """
-    text = expr_or_latex if isinstance(expr_or_latex, str) else latex(expr_or_latex, short=short)
-    return latex_to_mathml(text, display=display)
+    if isinstance(expr_or_latex, str):
+        return latex_to_mathml(expr_or_latex, display=display)
+    try:
+        return latex_to_mathml(latex(expr_or_latex, short=short), display=display)
+    except Exception:  # noqa: BLE001 - a LaTeX construct latex2mathml lacks: sympy's own MathML printer
+        body = sp.mathml(sp.sympify(expr_or_latex), printer="presentation")
+        return f'<math display="{"block" if display else "inline"}">{body}</math>'
 
 
 def _inner(markup: str) -> str:
