@@ -61,12 +61,13 @@ def _cold(code: str) -> tuple[float, float, float]:
 
 
 def _best(fn, number: int, repeat: int = 5) -> float:
+    """Best of ``repeat`` runs, CPU time per call (the shared machine's load inflates wall time)."""
     best = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(number):
             fn()
-        best = min(best, (time.perf_counter() - t0) / number)
+        best = min(best, (time.process_time() - t0) / number)
     return best
 
 
