@@ -33,6 +33,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from tests.support import wire_load  # noqa: E402
+from tests.support.wire_load import tracebacks  # noqa: E402
 from tests.support.app_process import running_app  # noqa: E402
 from tests.support.viser_wire import subprotocol  # noqa: E402
 
@@ -89,15 +90,6 @@ def _healthy(url: str, node: str = "/robots/planar2r/frame1") -> None:
     result = asyncio.run(run())
     assert result.followers == 1 and not result.not_final and not result.out_of_order, result.summary()
     assert result.delivered >= 1
-
-
-def tracebacks(log: str) -> list[str]:
-    """The Python tracebacks in ``log``, except those of an optional view that failed to build
-    (``<module>.build failed:``): the app shows those in their own tab by design, and they come
-    from that view's code, not from the fault under test."""
-    lines = log.splitlines()
-    return ["\n".join(lines[max(0, i - 1): i + 12]) for i, line in enumerate(lines)
-            if "Traceback (most recent call last)" in line and not (i and "build failed" in lines[i - 1])]
 
 
 def _no_traceback(app) -> None:

@@ -157,7 +157,7 @@ def test_only_the_token_holder_drives_the_shared_arm():
         assert set(seen[name]) <= {33.0, 34.0}, seen
     for name in ("follower", "intruder"):
         assert seen[name][-1] == 34.0, seen
-    assert "Traceback" not in log, log[-3000:]
+    assert not wire_load.tracebacks(log), wire_load.tracebacks(log)[:3]
 
 
 # ---------------------------------------------------------------------- no eval of user text
@@ -249,9 +249,7 @@ def test_hostile_text_in_every_text_field_of_a_live_tab(tmp_path):
         log = app.log()
     assert fields, "the tab has no text field at all (the presenter token field was expected)"
     assert alive and not marker.exists()
-    tracebacks = [ln for i, ln in enumerate(log.splitlines()) if "Traceback" in ln]
-    build_failures = log.count("build failed")  # an optional view failing to load is not this test's subject
-    assert len(tracebacks) <= build_failures, log[-3000:]
+    assert not wire_load.tracebacks(log), wire_load.tracebacks(log)[:3]
 
 
 # ---------------------------------------------------------------------- files served
