@@ -268,7 +268,8 @@ def _model_symbols(ex: Exercise) -> set:
     their rates ``qd``/``qdd``, the robot's parameters and ``given.names``."""
     import sympy as sp
 
-    names: list[str] = [str(x) for x in ex.given.get("q", [])] + [str(x) for x in ex.given.get("names", [])]
+    joints: list[str] = [str(x) for x in ex.given.get("q", [])]
+    names: list[str] = [str(x) for x in ex.given.get("names", [])]
     if ex.answer == "dh_general":
         names += ["theta", "d", "a", "alpha"]
     params: list = []
@@ -277,10 +278,11 @@ def _model_symbols(ex: Exercise) -> set:
         from robots import symbolic
 
         arm = robots.load(ex.robot)
-        names += [s.name for s in symbolic.joint_symbols(arm)]
+        joints += [s.name for s in symbolic.joint_symbols(arm)]
         params = list(symbolic.parameter_symbols(arm).values())
+    names += joints
     rates = []
-    for name in names:
+    for name in joints:
         m = re.fullmatch(r"([A-Za-z]+)(\d+)", name)
         if m:
             rates += [f"{m.group(1)}d{m.group(2)}", f"{m.group(1)}dd{m.group(2)}"]

@@ -296,7 +296,8 @@ def _exercise(raw: dict, f: _Fields, tables: dict[str, DHTable], compute: bool) 
         try:
             expected_answer(ex, tables)
         except ExerciseError as exc:
-            key = "answer" if answer else "expected" if expected else "given" if given else "kind"
+            key = "hints" if str(exc).startswith("hint") else \
+                "answer" if answer else "expected" if expected else "given" if given else "kind"
             raise f.fail(key, str(exc)) from None
     return ex
 
