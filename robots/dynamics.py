@@ -169,7 +169,7 @@ def _simplify(expr: Any) -> Any:
     """Textbook form, fast: expand, then trigsimp (sums of angles combined); big expressions untouched."""
     expr = sp.sympify(expr)
     if expr.is_number:
-        return sp.nsimplify(expr) if expr.is_Float else expr
+        return expr
     if _too_big(expr):
         return expr
     e = sp.expand(expr)
