@@ -220,7 +220,7 @@ def manipulability_squared(arm: Robot) -> sp.Expr:
 
     >>> import robots
     >>> manipulability_squared(robots.load("three_link"))
-    (a3**2*sin(q2)**2 + 1)*(a2**2 + a3**2 + 1)
+    a3**2*(a2**2 + a3**2)*sin(q2)**2
     """
     k, n = len(arm.task_rows), arm.n
     if k == n:
