@@ -202,6 +202,11 @@ class LessonView:
         h["check"].disabled = True
         h["feedback"].content = _box("<i>Checking...</i>")
         if ex.kind == "pose":
+            if s.robot.name != ex.robot:
+                h["check"].disabled = False
+                h["feedback"].content = _box(f"This exercise is about the {html.escape(ex.robot)}: press "
+                                             "“Show this step in 3D” first.")
+                return
             q = s.q
             job = lambda: check_pose(ex, q)  # noqa: E731
         else:

@@ -295,6 +295,12 @@ def test_lessons_tab_end_to_end(tmp_path, monkeypatch):
 
     monkeypatch.setenv("DH_PROGRESS_DIR", str(tmp_path / "progress"))
     lesson_view._store.cache_clear()
+    # one broken lesson file next to the real ones: listed with its error, the rest works
+    bad = tmp_path / "zz_broken.toml"
+    bad.write_text('title = "Broken"\n[[step]]\ntitle = "s"\nrobot = "puma"\ntext = "x"\n')
+    library = load_library()
+    content = tuple(load_lessons(library=library)) + tuple(load_lessons(bad, library))
+    monkeypatch.setattr(lesson_view, "_content", lambda: (library, content))
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
@@ -321,6 +327,7 @@ def test_lessons_tab_end_to_end(tmp_path, monkeypatch):
         assert s.robot.name == "planar2r"  # opening the tab does not move the robot
         htmls = lambda: " ".join(m["props"].get("content", "") for m in c.elements("GuiHtmlMessage"))  # noqa: E731
         assert "Four numbers per link" in htmls() and "<math" in htmls()
+        assert "Lesson files with problems" in htmls() and "zz_broken.toml:4: step[1].robot: unknown robot" in htmls()
         # step 2 of lesson 1: the UR5, the general A matrix exercise
         run(c.click(c.uuid_of("Next", "GuiButtonMessage")))
         wait(lambda: s.robot.name == "ur5")
