@@ -58,7 +58,7 @@ def start(*, host: str = "127.0.0.1", port: int = 0, presenter: bool = False) ->
     def apply(client: viser.ClientHandle, q_deg: list[float]) -> None:
         tab = tabs[client.client_id]
         tab["q"] = list(q_deg)
-        tab["frame"].position = (0.1 * math.radians(q_deg[0]), 0.0, 0.3)
+        tab["frame"].position = (0.1 * math.radians(q_deg[0]), 0.1 * math.radians(q_deg[1]), 0.1 * math.radians(q_deg[2]))
         tab["frame"].wxyz = (math.cos(math.radians(q_deg[4]) / 2), 0.0, math.sin(math.radians(q_deg[4]) / 2), 0.0)
         tab["readout"].content = _readout(q_deg)
 
