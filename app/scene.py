@@ -81,6 +81,24 @@ def _mesh_parts(arm: robots.Robot):
         return ()
 
 
+@lru_cache(maxsize=None)
+def _mesh_arrays(arm: robots.Robot) -> tuple[tuple, ...]:
+    """Per mesh part: (frame index, node name, float32 vertices, uint32 faces, colour, wxyz, position),
+    converted once and shared by every tab (a UR5 is ~2.7 MB of arrays)."""
+    out = []
+    for p in _mesh_parts(arm):
+        color = tuple((p.color or (180, 180, 180, 255))[:3])
+        # The file's greys are very dark under viser's lights: lift them a little.
+        color = tuple(int(min(255, 60 + 0.9 * c)) for c in color)
+        vertices = np.ascontiguousarray(p.mesh.vertices, dtype=np.float32)
+        faces = np.ascontiguousarray(p.mesh.faces, dtype=np.uint32)
+        vertices.flags.writeable = False
+        faces.flags.writeable = False
+        out.append((p.frame_index, _safe(p.name), vertices, faces, color, quat_wxyz(p.T_frame_mesh),
+                    tuple(float(x) for x in p.T_frame_mesh[:3, 3])))
+    return tuple(out)
+
+
 def _segment_pose(p0: np.ndarray, p1: np.ndarray) -> tuple[np.ndarray, tuple[float, ...], float]:
     """Midpoint, orientation (z -> p1 - p0) and length of a cylinder from p0 to p1."""
     v = p1 - p0
@@ -217,17 +235,12 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
                 f"{prefix}/frame{i}/zaxis", np.array([[[0.0, 0.0, -1.5 * L], [0.0, 0.0, 1.5 * L]]]),
                 AXIS_LINE_COLOR, thickness=3.0, thickness_units="screen", visible=False))
 
-    mesh_parts = _mesh_parts(arm)
+    mesh_parts = _mesh_arrays(arm)
     if mesh_parts:
-        for p in mesh_parts:
-            color = tuple((p.color or (180, 180, 180, 255))[:3])
-            # The file's greys are very dark under viser's lights: lift them a little.
-            color = tuple(int(min(255, 60 + 0.9 * c)) for c in color)
-            h = scene.add_mesh_simple(
-                f"{prefix}/frame{p.frame_index}/mesh/{_safe(p.name)}", np.asarray(p.mesh.vertices, dtype=np.float32),
-                np.asarray(p.mesh.faces, dtype=np.uint32), color=color, wxyz=quat_wxyz(p.T_frame_mesh),
-                position=p.T_frame_mesh[:3, 3])
-            parts[p.frame_index].append(h)
+        for frame_index, name, vertices, faces, color, wxyz, position in mesh_parts:
+            h = scene.add_mesh_simple(f"{prefix}/frame{frame_index}/mesh/{name}", vertices, faces, color=color,
+                                      wxyz=wxyz, position=position)
+            parts[frame_index].append(h)
             base_colors[id(h)] = color
     else:
         _add_primitives(scene, arm, prefix, r, parts, base_colors)

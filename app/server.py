@@ -229,10 +229,10 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
 def _warm_up(arm: robots.Robot) -> None:
     """Load the first robot's meshes and the sympy printing in the background after start-up, so the
     first tab does not wait for them (seconds on a busy machine)."""
-    from .scene import _mesh_parts  # noqa: PLC0415
+    from .scene import _mesh_arrays  # noqa: PLC0415
 
     try:
-        _mesh_parts(arm)
+        _mesh_arrays(arm)
         from . import mathview  # noqa: PLC0415
 
         mathview.dh_table_html(arm)
