@@ -148,6 +148,7 @@ class DriveScene:
     links: Any
     belt: Any
     motors: list
+    label: Any
     motor_y: list
     """y of each motor (stacked motors on one axis sit one behind the other)."""
     offset: np.ndarray
@@ -175,7 +176,7 @@ def build_drive_scene(scene, drive: Drive, prefix: str, position: tuple[float, f
     q0 = np.array([math.radians(45), math.radians(105)]) if drive.angles == "absolute" else np.radians([45, 60])
     g = geometry(drive, q0)
     colors = np.array([[c, c] for c in _COLORS[: len(g["links"])]], dtype=np.uint8)
-    links = scene.add_line_segments(f"{prefix}/links", _segments(g["links"]), colors, thickness=0.035)
+    links = scene.add_line_segments(f"{prefix}/links", _segments(g["links"]), colors, thickness=0.05)
     belt = None
     if g["belt"]:
         belt = scene.add_line_segments(f"{prefix}/belt", _segments(g["belt"]), (30, 30, 30), thickness=0.008)

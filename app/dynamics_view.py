@@ -52,6 +52,9 @@ SHOW_NONE = "none"
 SHOW_ALL = "all three, side by side"
 SHOW_OPTIONS = (SHOW_NONE,) + tuple(d.title for d in dyn_drives.DRIVES) + (SHOW_ALL,)
 STEP_COLOR = (255, 170, 0)
+DRIVES_Y = 1.4
+"""The drive drawings stand in the vertical plane y = DRIVES_Y (behind the robot), x spaced by DRIVES_DX."""
+DRIVES_DX = 2.2
 PLOT_INTERVAL_S = 0.25
 NUMBERS_INTERVAL_S = 0.1
 MAX_TORQUE_SLIDERS = 6
@@ -157,7 +160,12 @@ class DynamicsView:
             return
         if source == INSTRUCTOR:
             texts = (self.w["in_D"].value, self.w["in_V"].value, self.w["in_q"].value, self.w["in_values"].value)
-            job = lambda: _instructor_model(*texts)  # noqa: E731
+
+            def job():
+                try:
+                    return _instructor_model(*texts)
+                except InputError as exc:  # the instructor's typo: a message, not a traceback in the terminal
+                    return exc
             what = "the instructor's D(q), V(q)"
         elif source in DRIVE_OF_SOURCE:
             key = DRIVE_OF_SOURCE[source].key
@@ -175,6 +183,9 @@ class DynamicsView:
                 self.pending = ""
                 self.w["derive"].disabled = False
                 if model is None:
+                    return
+                if isinstance(model, InputError):
+                    failed(model)
                     return
                 if self.w["source"].value != source or (source == ROBOT and self.arm is not arm):
                     self.message("Derived, but the source changed meanwhile: press Derive again.")
@@ -337,18 +348,24 @@ class DynamicsView:
             with self.session.client.atomic():
                 for k, d in enumerate(dyn_drives.DRIVES):
                     self.drives[d.key] = dyn_drives.build_drive_scene(
-                        self.session.scene, d, f"/dynamics/drives/{d.key}", position=(2.4 * (k - 1), 1.6, 0.0))
+                        self.session.scene, d, f"/dynamics/drives/{d.key}", position=(DRIVES_DX * (k - 1), DRIVES_Y, 0.0))
             self.follow_pose()
+        if choice != SHOW_NONE:  # face the drawing(s): position first, then look_at (viser keeps the view direction otherwise)
+            far = 5.2 if choice == SHOW_ALL else 3.2
+            camera = self.session.client.camera
+            x = 0.25 * far   # the GUI panel covers the right of the view: look a little right of centre
+            camera.position = (x, DRIVES_Y - far, 0.5 + 0.3 * far)
+            camera.look_at = (x, DRIVES_Y, 0.5)
         with self.session.client.atomic():
             for d in dyn_drives.DRIVES:
                 on = choice == SHOW_ALL or choice == d.title
                 scene = self.drives[d.key]
                 scene.root.visible = on
                 if choice != SHOW_ALL:
-                    scene.root.position = (0.0, 1.6, 0.0)
+                    scene.root.position = (0.0, DRIVES_Y, 0.0)
                 else:
                     k = [x.key for x in dyn_drives.DRIVES].index(d.key)
-                    scene.root.position = (2.4 * (k - 1), 1.6, 0.0)
+                    scene.root.position = (DRIVES_DX * (k - 1), DRIVES_Y, 0.0)
 
     def follow_pose(self) -> None:
         """The drive drawings follow the planar 2R's pose (when the robot is a 2-joint arm and no drive simulates)."""
@@ -492,7 +509,8 @@ class DynamicsView:
         elif self.model_source == INSTRUCTOR:
             name = "instructor"
         filename = f"dynamics_{name}.tex"
-        self.session.client.send_file_download(filename, self.model.latex_document.encode("utf-8"), save_immediately=True)
+        self.session.client.send_file_download(filename, self.model.latex_document.encode("utf-8"),
+                                               save_immediately=True)
         self.message(f"Sent {filename} ({len(self.model.latex_document)} characters, {len(self.model.steps)} steps).")
 
     # ------------------------------------------------------------------ robot / pose changes

@@ -1,0 +1,323 @@
+"""The Dynamics tab's logic without a browser: the step model, instructor input, drives, simulation thread.
+
+References are independent of the code under test: ``robots.dynamics.numeric_dynamics`` (Jacobians
+and their analytic derivatives) and ``robots.dynamics.rnea`` (Newton-Euler) for the numbers,
+``robots.drives`` (D, V built from body positions) and finite differences of the drawn geometry for
+the drive configurations, hand-derived equations for the instructor example, and closed-form motion
+(q = cos t) / energy conservation for the integrator.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import robots
+from app import dyn_drives, dyn_model, dyn_sim
+from app.dyn_model import InputError
+from robots import dynamics
+
+PLANAR = robots.load("planar2r")
+Q = np.array([0.3, 1.1])
+QD = np.array([0.7, -1.3])
+QDD = np.array([0.4, 2.0])
+
+
+@pytest.fixture(scope="module")
+def planar_model():
+    return dyn_model.robot_model(PLANAR)
+
+
+def _step(model, kind, indices=None):
+    steps = [(i, s) for i, s in enumerate(model.steps) if s.kind == kind]
+    if indices is None:
+        return steps
+    eom_steps = model.eom.steps
+    for i, s in steps:
+        offset = len(model.steps) - len(eom_steps)
+        if i >= offset and eom_steps[i - offset].indices == indices:
+            return i, s
+    raise AssertionError(f"no {kind} step with indices {indices}")
+
+
+# ---------------------------------------------------------------------------------- the step model
+def test_planar_steps_follow_spongs_order(planar_model):
+    kinds = [s.kind for s in planar_model.steps]
+    order = ["velocity", "angular_velocity", "inertia", "inertia_entry", "potential", "christoffel",
+             "christoffel_zeros", "coriolis", "gravity", "equation"]
+    firsts = [kinds.index(k) for k in order]
+    assert firsts == sorted(firsts), f"stages out of Spong's order: {list(zip(order, firsts))}"
+    assert [s.number for s in planar_model.steps] == list(range(1, len(planar_model.steps) + 1))
+    # every Christoffel symbol of a 2-joint arm: n^2 (n+1)/2 = 6 independent ones, with c_ijk = c_jik shown
+    titles = [s.title for s in planar_model.steps if s.kind == "christoffel"]
+    assert len(titles) == 6 and "Christoffel symbol c_121 = c_211" in titles
+    assert all(s.mathml.count("<math") >= 1 for s in planar_model.steps)
+    assert "Traceback" not in "".join(s.mathml for s in planar_model.steps)
+
+
+def test_step_links_name_the_bodies_the_term_comes_from(planar_model):
+    # c_121 = -m2 l1 lc2 sin q2 comes from link 2 only (frame 2); d_11 has shares of both links;
+    # the velocity of link 1's centre of mass is about link 1 (frame 1).
+    _, c121 = _step(planar_model, "christoffel", (0, 1, 0))
+    assert c121.links == (2,)
+    d11 = next(s for s in planar_model.steps if s.title == "Entry d_11 of D(q)")
+    assert d11.links == (1, 2)
+    v1 = next(s for s in planar_model.steps if s.title == "Velocity of the centre of mass of link 1")
+    assert v1.links == (1,)
+
+
+def test_numbers_at_the_pose_match_numeric_dynamics_and_rnea(planar_model):
+    ref = dynamics.numeric_dynamics(PLANAR)
+    values = planar_model.evaluate(Q, QD, QDD)
+    i_D = next(i for i, s in enumerate(planar_model.steps) if s.kind == "inertia")
+    np.testing.assert_allclose(values[i_D], ref.D(Q), rtol=1e-10, atol=1e-12)
+    i_C = next(i for i, s in enumerate(planar_model.steps) if s.kind == "coriolis")
+    np.testing.assert_allclose(values[i_C], ref.C(Q, QD), rtol=1e-10, atol=1e-12)
+    c = ref.christoffel(Q)
+    for i, s in _step(planar_model, "christoffel"):
+        ii, jj, kk = planar_model.eom.steps[i - (len(planar_model.steps) - len(planar_model.eom.steps))].indices
+        assert values[i] == pytest.approx(c[ii, jj, kk], abs=1e-12), s.title
+    tau = [values[i] for i, s in enumerate(planar_model.steps) if s.kind == "equation"]
+    np.testing.assert_allclose(tau, dynamics.rnea(PLANAR, Q, QD, QDD), rtol=1e-10, atol=1e-10)
+
+
+def test_skew_matrix_is_Ddot_minus_2C_by_finite_differences(planar_model):
+    ref = dynamics.numeric_dynamics(PLANAR)
+    h = 1e-6
+    Ddot = (ref.D(Q + h * QD) - ref.D(Q - h * QD)) / (2 * h)
+    N = planar_model.skew(Q, QD)
+    np.testing.assert_allclose(N, Ddot - 2 * ref.C(Q, QD), atol=1e-7)
+    np.testing.assert_allclose(N + N.T, 0.0, atol=1e-12)
+    assert "skew-symmetric ✓" in dyn_model.skew_html(N)
+
+
+def test_ur5_gets_numbers_not_a_symbolic_derivation():
+    ur5 = robots.load("ur5")
+    assert not dyn_model.supports_symbolic(ur5)
+    with pytest.raises(InputError, match="numbers at the pose"):
+        dyn_model.robot_model(ur5)
+    q, qd = np.array(ur5.home, float), np.linspace(-0.5, 0.5, 6)
+    t = dyn_model.numeric_terms(ur5, q, qd)
+    np.testing.assert_allclose(t.D @ np.zeros(6) + t.C @ qd + t.g, dynamics.rnea(ur5, q, qd, np.zeros(6)), atol=1e-9)
+    np.testing.assert_allclose(t.skew + t.skew.T, 0.0, atol=1e-9)
+
+
+def test_chain_mathml_breaks_long_steps_at_top_level_equals():
+    assert dyn_model.split_equals(r"c_{1} = \frac{1}{2}\left(a = b\right) = 0") == [
+        "c_{1}", r"\frac{1}{2}\left(a = b\right)", "0"]
+    html = dyn_model.chain_mathml(r"c_{121} = " + " + ".join(f"x_{{{k}}}" for k in range(30)) + " = 0")
+    assert html.count("<math") == 3
+
+
+# ---------------------------------------------------------------------------------- instructor input
+def test_instructor_example_gives_the_hand_derived_equations():
+    m = dyn_model.instructor_model("[[m1*l1^2 + I1, 0], [0, I2]]", "m1*g*l1*sin(q1)", "q1, q2")
+    s = {name: sp.Symbol(name, real=True) for name in ("m1", "l1", "I1", "I2", "g", "q1", "q2", "qdd1", "qdd2")}
+    expected = [(s["m1"] * s["l1"] ** 2 + s["I1"]) * s["qdd1"] + s["m1"] * s["g"] * s["l1"] * sp.cos(s["q1"]),
+                s["I2"] * s["qdd2"]]
+    for got, want in zip(m.eom.tau, expected):
+        assert sp.simplify(got - want) == 0
+    assert m.missing == ("I1", "I2", "g", "l1", "m1") and not m.numeric
+    with pytest.raises(InputError, match="need a value"):
+        m.evaluate([0, 0], [0, 0])
+    # with values: tau1 at rest at q1 = 0 is the gravity torque m1 g l1
+    m = dyn_model.instructor_model("[[m1*l1^2 + I1, 0], [0, I2]]", "m1*g*l1*sin(q1)", "q1, q2",
+                                   "m1 = 2, l1 = 0.5, I1 = 0.1, I2 = 0.2, g = 9.81")
+    tau = [v for v, st_ in zip(m.evaluate([0, 0], [0, 0]), m.steps) if st_.kind == "equation"]
+    assert tau == pytest.approx([2 * 9.81 * 0.5, 0.0])
+
+
+@pytest.mark.parametrize("D, V, q, values, message", [
+    ("[[1, 0], [1, 1]]", "0", "q1, q2", "", "must be symmetric: d12 and d21 differ"),
+    ("[[1, 0]]", "0", "q1, q2", "", "1 x 2 but there are 2 joint variables"),
+    ("[1, 2]", "0", "q1, q2", "", "written row by row"),
+    ("[[1, 0], [0, 1]]", "__import__('os').system('true')", "q1, q2", "", "names starting with '_'"),
+    ("[[1, 0], [0, 1", "0", "q1, q2", "", "not a formula I can read"),
+    ("[[1, 0], [0, 1]]", "[1, 2]", "q1, q2", "", "V(q): a single expression"),
+    ("[[1, 0], [0, 1]]", "0", "", "", "joint variable names"),
+    ("[[1, 0], [0, 1]]", "0", "q1, q1", "", "must be different"),
+    ("[[1, 0], [0, 1]]", "0", "q1, 2x", "", "use a letter"),
+    ("[[1, 0], [0, 1]]", "0", "q1, sin", "", "reserved"),
+    ("[[m]]", "0", "q1", "m = abc", "unknown name"),
+    ("[[m]]", "0", "q1", "m 1", "write name = number"),
+    ("[[m]]", "0", "q1", "q1 = 1", "joint variable"),
+    ("[[m]]", "0", "q1", "m = 1/0", "m = 1/0"),
+])
+def test_bad_instructor_input_gives_a_clear_message(D, V, q, values, message):
+    with pytest.raises(InputError) as info:
+        dyn_model.instructor_model(D, V, q, values)
+    assert message in str(info.value)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.text(alphabet="[]()0123456789+-*/^., qmsinco_e_x", max_size=40))
+def test_any_typed_D_is_refused_cleanly_or_derived(text):
+    """Whatever is typed, the result is a derivation or an InputError (what the tab shows), never a crash."""
+    try:
+        m = dyn_model.instructor_model(text, "0", "q1")
+    except InputError as exc:
+        assert str(exc)
+    else:
+        assert m.steps and m.steps[-1].kind == "equation"
+
+
+def test_parse_vector_and_values():
+    np.testing.assert_allclose(dyn_model.parse_vector("1, -0.5", 2), [1.0, -0.5])
+    assert dyn_model.parse_vector("pi/2 0", 2)[0] == pytest.approx(math.pi / 2)
+    with pytest.raises(InputError, match="expected 2 numbers"):
+        dyn_model.parse_vector("1", 2)
+    assert dyn_model.parse_values("a = 1; b = 2\nc = -3") == {"a": 1.0, "b": 2.0, "c": -3.0}
+
+
+# ---------------------------------------------------------------------------------- the three drives
+@pytest.mark.parametrize("key, reference", [("direct", "direct_drive"), ("remote", "remote_drive"),
+                                            ("fivebar", "five_bar")])
+def test_typed_drive_D_and_V_equal_robots_drives(key, reference):
+    """Second route: the D(q), V(q) typed in app/dyn_drives.py are those robots.drives builds from body positions."""
+    from robots import drives
+
+    ref = getattr(drives, reference)()
+    m = dyn_model.instructor_model(dyn_drives.by_key(key).D, dyn_drives.by_key(key).V, "q1, q2")
+    names = {s.name: s for s in ref.D.free_symbols | ref.V.free_symbols}
+    swap = {s: names[s.name] for s in m.eom.D.free_symbols | sp.sympify(m.eom.V).free_symbols if s.name in names}
+    assert sp.simplify(sp.Matrix(m.eom.D).xreplace(swap) - ref.D) == sp.zeros(2, 2)
+    assert sp.simplify(sp.sympify(m.eom.V).xreplace(swap) - ref.V) == 0
+
+
+def test_direct_drive_is_the_planar2r_derived_from_its_dh_table(planar_model):
+    m = dyn_model.instructor_model(dyn_drives.by_key("direct").D, dyn_drives.by_key("direct").V, "q1, q2")
+    names = {s.name: s for s in planar_model.eom.D.free_symbols}
+    swap = {s: names[s.name] for s in m.eom.D.free_symbols if s.name in names}
+    assert sp.simplify(sp.Matrix(m.eom.D).xreplace(swap) - planar_model.eom.D) == sp.zeros(2, 2)
+
+
+def test_remote_drive_has_no_coriolis_terms_and_five_bar_decouples():
+    remote = dyn_model.instructor_model(dyn_drives.by_key("remote").D, dyn_drives.by_key("remote").V, "q1, q2")
+    c = remote.eom.christoffel
+    assert c[0][1][0] == 0 and c[0][1][1] == 0          # c_121 = c_122 = 0: no q̇1 q̇2 terms
+    assert c[1][1][0] != 0 and c[0][0][1] != 0          # centrifugal terms remain
+    five = dyn_drives.by_key("fivebar")
+    m = dyn_model.instructor_model(five.D, five.V, "q1, q2", five.values)
+    for q in ([0.2, 1.0], [-1.0, 2.5]):       # m3 lc3 l2 = m4 lc4 l1 at the defaults: C = 0, tau_k in q_k only
+        values = m.evaluate(q, [1.0, -2.0], [0.5, 0.7])
+        C = next(v for v, s in zip(values, m.steps) if s.kind == "coriolis")
+        np.testing.assert_allclose(C, 0.0, atol=1e-12)
+        tau = [v for v, s in zip(values, m.steps) if s.kind == "equation"]
+        other = m.evaluate([q[0], q[1] + 0.9], [1.0, -2.0], [0.5, 0.7])
+        assert [v for v, s in zip(other, m.steps) if s.kind == "equation"][0] == pytest.approx(tau[0])
+
+
+def test_five_bar_geometry_closes_and_its_kinetic_energy_matches_D():
+    """Finite differences of the drawn points give the centre-of-mass velocities; ½ Σ m v² + I ω² = ½ q̇ᵀ D q̇."""
+    five = dyn_drives.by_key("fivebar")
+    v = dyn_model.parse_values(five.values)
+    m = dyn_model.instructor_model(five.D, five.V, "q1, q2", five.values)
+    q, qd, h = np.array([0.4, 1.9]), np.array([0.8, -1.1]), 1e-6
+
+    def coms(qq):
+        g = dyn_drives.geometry(five, qq)
+        (O, B), (_, A), (A2, P), (P2, T) = g["links"]
+        assert np.allclose(A, A2) and np.allclose(P, P2)
+        assert np.linalg.norm(P - B) == pytest.approx(v["l2"])          # the parallelogram closes
+        u1, u2 = B / v["l1"], A / v["l2"]
+        return [v["lc1"] * u1, v["lc2"] * u2, A + v["lc3"] * u1, B - v["lc4"] * u2]
+
+    vel = [(a - b) / (2 * h) for a, b in zip(coms(q + h * qd), coms(q - h * qd))]
+    K = 0.5 * sum(v[f"m{k + 1}"] * float(vv @ vv) for k, vv in enumerate(vel))
+    K += 0.5 * (v["I1"] + v["I3"]) * qd[0] ** 2 + 0.5 * (v["I2"] + v["I4"]) * qd[1] ** 2
+    D = np.array(m.eom.D.subs({sp.Symbol(k, real=True): x for k, x in v.items()}).subs(
+        {m.eom.q[0]: q[0], m.eom.q[1]: q[1]}), dtype=float)
+    assert K == pytest.approx(0.5 * qd @ D @ qd, rel=1e-7)
+
+
+def test_relative_and_absolute_angles_describe_the_same_pose():
+    q = np.radians([30, 60])
+    tips = {d.key: dyn_drives.geometry(d, dyn_drives.from_relative(d, q))["tool"] for d in dyn_drives.DRIVES[:2]}
+    np.testing.assert_allclose(tips["direct"], tips["remote"], atol=1e-12)
+    T = robots.fk(PLANAR, q)[-1][:3, 3]
+    np.testing.assert_allclose(tips["direct"], T[:2], atol=1e-12)   # the same arm as planar2r (in its x-y plane)
+
+
+# ---------------------------------------------------------------------------------- simulation
+@pytest.fixture(scope="module")
+def planar_sim_model(planar_model):
+    return dyn_sim.model_from_derivation(planar_model.eom, planar_model.values, "planar2r")
+
+
+def test_sim_model_acceleration_matches_numeric_forward_dynamics(planar_sim_model):
+    ref = dynamics.numeric_dynamics(PLANAR)
+    tau = np.array([1.5, -0.3])
+    for gravity in (True, False):
+        np.testing.assert_allclose(planar_sim_model.accel(Q, QD, tau, gravity=gravity),
+                                   ref.forward(Q, QD, tau, gravity=gravity), rtol=1e-9, atol=1e-9)
+    K, V = planar_sim_model.energy(Q, QD)
+    np.testing.assert_allclose((K, V), ref.energy(Q, QD), rtol=1e-10, atol=1e-12)
+
+
+def test_zero_torque_conserves_energy_and_gravity_torque_holds_still(planar_sim_model):
+    sim = dyn_sim.Simulator(planar_sim_model, [0.3, 0.5])
+    frame = sim.advance(2.0)
+    assert frame.t == pytest.approx(2.0)
+    assert abs(frame.E - sim.e0) / abs(sim.e0) < 1e-7, "RK4 at 1 kHz drifts"
+    assert np.linalg.norm(frame.q - [0.3, 0.5]) > 0.1, "the arm should fall under gravity"
+    hold = dyn_sim.Simulator(planar_sim_model, [0.3, 0.5])
+    hold.tau = planar_sim_model.gravity(np.array([0.3, 0.5]))
+    np.testing.assert_allclose(hold.advance(0.5).q, [0.3, 0.5], atol=1e-10)
+    svg = dyn_sim.energy_svg(sim.history, e0=sim.e0)
+    assert "<svg" in svg and "E drift since the start" in svg
+
+
+def test_thread_plays_pauses_and_stops(planar_sim_model):
+    frames: list[dyn_sim.Frame] = []
+    got = threading.Event()
+
+    def on_frame(frame):
+        frames.append(frame)
+        if len(frames) >= 3:
+            got.set()
+
+    sim = dyn_sim.Simulator(planar_sim_model, [0.3, 0.5], on_frame=on_frame)
+    sim.play()
+    assert got.wait(20), "no frames from the simulation thread"
+    sim.pause()
+    time.sleep(0.3)                     # a frame in flight may still land
+    n, t = len(frames), sim.t
+    time.sleep(0.3)
+    assert len(frames) == n and sim.t == t, "a paused simulation kept integrating"
+    assert all(b.t > a.t for a, b in zip(frames, frames[1:]))
+    sim.stop()
+    assert not sim.alive
+
+
+def test_thread_ends_when_the_tab_closes(planar_sim_model):
+    closed = threading.Event()
+    sim = dyn_sim.Simulator(planar_sim_model, [0.3, 0.5], alive_check=lambda: not closed.is_set())
+    sim.play()
+    sim.pause()                          # even paused, the thread notices
+    closed.set()
+    sim._thread.join(5)
+    assert not sim.alive
+
+
+def test_divergence_is_reported_not_raised():
+    bad = dyn_sim.SimModel(1, lambda q: np.eye(1), lambda q, qd: np.zeros(1), lambda q: np.array([np.nan]),
+                           lambda q: 0.0)
+    errors = []
+    done = threading.Event()
+    sim = dyn_sim.Simulator(bad, [0.0], on_error=lambda exc: (errors.append(exc), done.set()))
+    sim.play()
+    assert done.wait(10)
+    assert isinstance(errors[0], FloatingPointError) and "Reset" in str(errors[0])
+    sim.stop()
+    assert not sim.alive
+
+
+def test_wrap_angles():
+    np.testing.assert_allclose(dyn_sim.wrap_angles(np.array([3 * math.pi, 0.5]), ("R", "P")), [-math.pi, 0.5])
