@@ -347,8 +347,10 @@ def test_symbolic_buttons_fill_the_panels_and_three_link_has_no_det():
             q = s.q
             text = s.view.panels.readout.content
             assert "not square" in text
-            J = robots.jacobian(s.robot, q)
-            mu = math.sqrt(np.linalg.det(J.T @ J))
+            rows = [("vx", "vy", "vz", "wx", "wy", "wz").index(r) for r in s.robot.task_rows]
+            J = robots.jacobian(s.robot, q)[rows]
+            assert J.shape[0] != J.shape[1]
+            mu = math.sqrt(np.linalg.det(J.T @ J))  # product of the singular values of the task rows
             assert f"manipulability = {mu:.4g}" in text
             assert s.view.panels.det_button.visible is False
             s.set_robot("planar2r")
