@@ -1,4 +1,4 @@
-"""Slider-to-scene latency over the real websocket, app against bare viser, at 1, 20 and 50 clients.
+"""Slider-to-scene latency over the real websocket, app against bare viser, at 1, 20, 50 and 60 clients.
 
 Both servers run as subprocesses on loopback ports, started the same way (``tests/support/app_process``):
 
@@ -29,8 +29,8 @@ if str(ROOT) not in sys.path:
 
 from tests.support import app_process, viser_wire  # noqa: E402
 
-CLIENT_COUNTS = (1, 20, 50)
-ROUNDS = {1: 20, 20: 8, 50: 5}
+CLIENT_COUNTS = (1, 20, 50, 60)
+ROUNDS = {1: 20, 20: 8, 50: 5, 60: 5}
 """Rounds per client count (every client moves once per round)."""
 SLIDER = "q2 (shoulder lift) [deg]"
 VALUES = (-80.0, -100.0)
