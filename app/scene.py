@@ -213,7 +213,7 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
     """Add the whole tree for ``arm`` under ``prefix`` to a viser scene (client.scene), once."""
     T0 = robots.fk(arm, arm.home)
     L = reach(arm)
-    axes_length = 0.09 * L
+    axes_length = 0.12 * L
     axes_radius = axes_length / 22.0
     r = arm.visual.link_radius if arm.visual.urdf is None else 0.03
     root = scene.add_frame(prefix, show_axes=False)
