@@ -6,7 +6,8 @@ Session API (for ``app/lesson_view.py`` and ``app/dynamics_view.py``, which defi
 ``session.robot`` / ``session.q``
     The current :class:`robots.Robot` and its joint values, ``(n,)`` float, radians / metres.
 ``session.set_robot(name)``
-    Switch robot (the scene tree of each robot is built once per tab, then shown/hidden).
+    Switch robot: a name from ``robots.names()`` or a ``Robot`` (e.g. from ``robots.load_file``).
+    The scene tree and widgets of each robot are built once per tab, then shown/hidden.
 ``session.set_pose(q)``
     Radians / metres; clipped to the joint limits; updates the sliders, the scene and the readouts.
 ``session.set_overlays(frames=None, labels=None, meshes=None, dh_row=False)``
