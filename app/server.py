@@ -103,6 +103,11 @@ class App:
                 self.presenter = None
         if session is not None:
             session.close()
+            if not self.sessions:
+                # viser drops the connection's buffers after this callback: trim a moment later.
+                timer = threading.Timer(2.0, _release_memory)
+                timer.daemon = True
+                timer.start()
 
     # ------------------------------------------------------------------ presenter
     def try_presenter(self, session: Session, text: str) -> None:
@@ -154,6 +159,19 @@ class App:
                     s.set_pose(q)
             except Exception as exc:  # noqa: BLE001
                 s._report(exc, "following the presenter")
+
+
+def _release_memory() -> None:
+    """Give the memory of departed tabs back to the OS: glibc keeps freed heap pages otherwise, so
+    after a class of 60 tabs the server would stay at its peak RSS (tests/test_load.py)."""
+    import ctypes  # noqa: PLC0415
+    import gc  # noqa: PLC0415
+
+    gc.collect()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc (macOS, musl): nothing to do
+        pass
 
 
 def _build_extra(session: Session, module_name: str) -> None:

@@ -31,9 +31,11 @@ pytest.importorskip("zstandard")
 CLASS_SIZE = 60
 
 
-async def _leave_and_settle(pid: int, baseline: float, *, timeout: float = 15.0) -> float:
-    """RSS of ``pid`` once it stops falling after the clients left (or after ``timeout``)."""
-    deadline = time.monotonic() + timeout
+async def _leave_and_settle(pid: int, baseline: float, *, at_least: float = 5.0, timeout: float = 20.0) -> float:
+    """RSS of ``pid`` once the clients have left: after ``at_least`` seconds (the server trims its
+    heap 2 s after the last tab left), then until it stops falling (or ``timeout``)."""
+    await asyncio.sleep(at_least)
+    deadline = time.monotonic() + timeout - at_least
     last = wire_load.rss_mb(pid)
     while time.monotonic() < deadline:
         await asyncio.sleep(1.0)
@@ -78,7 +80,8 @@ def test_per_tab_classroom_every_tab_moves_its_own_arm_while_one_derives_and_mem
     Memory: a warm-up tab first (the meshes load on first use), then the class, then a second
     class of the same size after the first left.  The second class must not push the server
     above the first class's peak (plus 10 % of the class's growth): what the first class used was
-    released and reused, so memory stays bounded however many classes come and go.
+    released and reused, so memory stays bounded however many classes come and go; after the
+    last tab left, RSS is back near the warm baseline (the server trims its heap).
     """
 
     async def scenario(app) -> dict:
@@ -110,7 +113,8 @@ def test_per_tab_classroom_every_tab_moves_its_own_arm_while_one_derives_and_mem
     growth = memory["peak1"] - memory["baseline"]
     assert growth > 0, memory
     assert memory["peak2"] <= memory["peak1"] + 0.1 * growth, f"the second class grew memory further: {memory}"
-    assert memory["after2"] <= memory["peak1"], memory
+    # ...and once everyone left, handed back to the OS: RSS near the warm baseline again.
+    assert memory["after2"] <= memory["baseline"] + 0.3 * growth, f"memory not released after the class left: {memory}"
     assert not wire_load.tracebacks(log), wire_load.tracebacks(log)[:3]
 
 
