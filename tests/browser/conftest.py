@@ -21,7 +21,7 @@ if str(REPO) not in sys.path:  # make tests.support importable however pytest wa
     sys.path.insert(0, str(REPO))
 
 from tests.support import app_process  # noqa: E402
-from tests.support.browser import CHROMIUM, ConsoleLog, launch  # noqa: E402
+from tests.support.browser import CHROMIUM, TRACEBACK, ConsoleLog, launch  # noqa: E402
 
 IGNORED_CONSOLE_ERRORS = ()
 """Substrings of console errors that are not the app's fault (none so far: keep it that way)."""
@@ -88,8 +88,8 @@ def new_page(browser, playwright_instance):
     The first tab of a test uses the session's browser; every further tab gets a browser of its own,
     because with software WebGL one Chromium GPU process rendering the UR5 in one tab starves the
     next tab's page setup for minutes.  Console errors and page errors on any tab fail the test when
-    it ends."""
-    contexts, own_browsers = [], []
+    it ends, and so does Python traceback text on any of them."""
+    contexts, own_browsers, pages = [], [], []
     logs: list[ConsoleLog] = []
 
     def make(*, width: int = 1024, height: int = 720):
@@ -101,6 +101,7 @@ def new_page(browser, playwright_instance):
         contexts.append(context)
         page = context.new_page()
         logs.append(ConsoleLog().attach(page))
+        pages.append(page)
         return page
 
     yield make
@@ -110,6 +111,13 @@ def new_page(browser, playwright_instance):
         for error in log.errors
         if not any(ignored in error for ignored in IGNORED_CONSOLE_ERRORS)
     ]
+    for i, page in enumerate(pages):  # no Python traceback may reach a student's page
+        try:
+            text = page.evaluate("() => document.body ? document.body.innerText : ''")
+        except Exception:  # the page is gone (closed by the test): nothing to check
+            continue
+        if (match := TRACEBACK.search(text)) is not None:
+            errors.append(f"tab {i + 1}: traceback text on the page: {text[match.start():match.start() + 300]!r}")
     for context in contexts:
         context.close()
     for own in own_browsers:
