@@ -377,3 +377,26 @@ def test_a_prismatic_robot_from_a_file_shows_metres():
                 assert np.allclose(h.position, T[i][:3, 3], atol=1e-12)
             s.view.panels.sliders[2].value = 0.55  # runs the slider callback: metres, no degree conversion
             assert s.q[2] == pytest.approx(0.55)
+
+
+def test_ik_drag_over_the_wire_reaches_the_target_and_moves_the_sliders():
+    """A browser's gizmo drag (drag start, pose update, drag end messages) solves IK for the tab."""
+    with _running(robot="planar2r") as (app, url):
+        with _clients(url) as (loop, (c,)):
+            m = _run(loop, c.wait_for(lambda m: m["type"] == "TransformControlsMessage", timeout=60))
+            _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
+            s = next(iter(app.sessions.values()))
+            q_goal = [0.7, 1.1]
+            T = robots.fk(s.robot, q_goal)[-1]
+            name, owner = m["name"], m.get("owner", "")
+
+            async def drag():
+                await c.send({"type": "TransformControlsDragStartMessage", "name": name, "owner": owner})
+                await c.send({"type": "TransformControlsUpdateMessage", "name": name, "owner": owner,
+                              "wxyz": list(quat_wxyz(T)), "position": [float(x) for x in T[:3, 3]]})
+                await c.send({"type": "TransformControlsDragEndMessage", "name": name, "owner": owner})
+            _run(loop, drag())
+            _wait(lambda: np.allclose(robots.fk(s.robot, s.q)[-1][:2, 3], T[:2, 3], atol=1e-5))
+            assert np.allclose(s.q, q_goal, atol=1e-4)  # from home (30, 60) deg: the same elbow branch
+            _run(loop, c.wait_until(timeout=40, condition=lambda cl: abs(
+                cl.value_of(cl.slider_uuid("q2 (elbow) [deg]")) - math.degrees(1.1)) < 1e-2))
