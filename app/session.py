@@ -55,7 +55,7 @@ import robots
 from robots.ik import solve_ik
 
 from . import mathview
-from .scene import RobotScene, build_robot_scene, frame_camera, quat_wxyz
+from .scene import RobotScene, build_robot_scene, frame_camera
 
 if TYPE_CHECKING:  # pragma: no cover
     import viser
@@ -635,4 +635,3 @@ def _quat_to_matrix(wxyz) -> np.ndarray:
     ])
 
 
-__all__ += ["quat_wxyz"]
