@@ -1,0 +1,80 @@
+"""The Dynamics tab in headless Chromium: derive the planar 2R, reach a Christoffel symbol, see MathML.
+
+Expected text comes from the derivation itself (``app.dyn_model.robot_model``), not from the page.
+Clicks go through ``dispatch_event`` (software WebGL keeps the page re-rendering, so Playwright's
+"stable element" wait can stall); every wait is on a DOM condition, nothing measures time.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+import robots
+from app import dyn_model
+from tests.support import app_process
+from tests.support.browser import TIMEOUT_MS, TRACEBACK, open_app, page_text
+
+pytestmark = pytest.mark.browser
+
+PLANAR = robots.load("planar2r")
+
+
+@pytest.fixture(scope="module")
+def planar_app():
+    try:
+        with app_process.running_app(robot="planar2r") as running:
+            yield running
+    except app_process.AppStartError as error:
+        pytest.fail(str(error), pytrace=False)
+
+
+def _click(page, name: str) -> None:
+    page.get_by_role("button", name=name, exact=True).dispatch_event("click", timeout=TIMEOUT_MS)
+
+
+def _wait_text(page, needle: str, timeout: int = 90_000) -> None:
+    page.wait_for_function("n => document.body.innerText.includes(n)", arg=needle, timeout=timeout)
+
+
+def test_derive_planar2r_and_see_a_christoffel_symbol_as_mathml(planar_app, new_page):
+    model = dyn_model.robot_model(PLANAR)
+    target = next(s for s in model.steps if s.kind == "christoffel" and s.links)   # c_121 = c_211
+    page = new_page()
+    open_app(page, planar_app.url, sliders=PLANAR.n)
+    page.get_by_role("tab", name="Dynamics").click(force=True, timeout=TIMEOUT_MS)
+    _wait_text(page, "symbolic derivation on demand")
+    _click(page, "Derive")
+    _wait_text(page, f"{len(model.steps)} steps")          # derived in the background
+    _wait_text(page, model.steps[0].label)
+    for step in model.steps[1:target.number]:
+        _click(page, "Next ▶")
+        _wait_text(page, step.label)
+    text = page_text(page)
+    assert target.label in text, f"the Christoffel step {target.label!r} is not shown"
+    maths = page.evaluate("() => [...document.querySelectorAll('math')].map(m => m.textContent)")
+    assert maths, "no MathML <math> element on the page"
+    assert any("c121" in "".join(m.split()) for m in maths), "no MathML of c_121 on the page"
+    # the step's LaTeX is there to copy
+    assert page.locator("textarea").evaluate_all(
+        "(els, want) => els.some(e => e.value.includes(want))", target.latex[:20])
+    # numbers at the pose: D' - 2C is skew-symmetric
+    page.get_by_text("evaluate at current pose", exact=True).dispatch_event("click", timeout=TIMEOUT_MS)
+    _wait_text(page, "skew-symmetric ✓")
+    match = TRACEBACK.search(page_text(page))
+    assert match is None, "a traceback reached the page"
+
+
+def test_bad_instructor_input_shows_a_message_not_a_traceback(planar_app, new_page):
+    page = new_page()
+    open_app(page, planar_app.url, sliders=PLANAR.n)
+    page.get_by_role("tab", name="Dynamics").click(force=True, timeout=TIMEOUT_MS)
+    page.get_by_text("Instructor input: D(q), V(q)", exact=True).dispatch_event("click", timeout=TIMEOUT_MS)
+    area = page.locator("xpath=//label[normalize-space(.)='D(q)']"
+                        "/ancestor::div[contains(concat(' ', @class, ' '), ' mantine-Flex-root ')][1]//textarea")
+    area.wait_for(state="attached", timeout=TIMEOUT_MS)
+    area.fill("[[1, 0], [1, 1]]", force=True, timeout=TIMEOUT_MS)
+    area.dispatch_event("blur")
+    area.press("Tab", timeout=TIMEOUT_MS)
+    _click(page, "Derive from this input")
+    _wait_text(page, "must be symmetric: d12 and d21 differ")
+    assert TRACEBACK.search(page_text(page)) is None
