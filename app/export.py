@@ -26,6 +26,8 @@ Command line: ``python -m app export --robot ur5 --out DIR [--pose q1,q2,...] [-
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import math
 import sys
 from dataclasses import dataclass
@@ -71,7 +73,9 @@ def export_scene(out_dir: str | Path, *, robot: str = "ur5", poses: Sequence[Seq
     folder = Path(out_dir)
     folder.mkdir(parents=True, exist_ok=True)
 
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    quiet = contextlib.redirect_stdout(io.StringIO())  # viser prints its URL banner even with verbose=False
+    with quiet:
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         server.scene.set_up_direction("+z")
         server.scene.add_grid("/grid", width=4.0, height=4.0, cell_size=0.1, section_size=0.5)
@@ -93,7 +97,8 @@ def export_scene(out_dir: str | Path, *, robot: str = "ur5", poses: Sequence[Seq
         html = recordings[0].as_html(dark_mode=dark_mode)
         binary = recordings[1].serialize()
     finally:
-        server.stop()
+        with quiet:
+            server.stop()
     index, scene = folder / "index.html", folder / "scene.viser"
     index.write_text(html, encoding="utf-8")
     scene.write_bytes(binary)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import ast
 import asyncio
 import http.client
+import json
 import os
 import re
 import signal
@@ -179,7 +180,8 @@ def _calls(tree: ast.AST):
                 yield node, name
 
 
-def test_no_eval_exec_or_string_parsing_on_user_text_in_the_source():
+def scan_source() -> list[str]:
+    """Calls that could run or parse text as code, outside the reviewed list (``file:line: call``)."""
     problems = []
     for folder in SOURCE_DIRS:
         for path in sorted((REPO / folder).rglob("*.py")):
@@ -198,6 +200,16 @@ def test_no_eval_exec_or_string_parsing_on_user_text_in_the_source():
                     problems.append(f"{where}: {name}() of a string literal")
                 elif name in ("sympify", "S") and node.args and isinstance(node.args[0], (ast.JoinedStr, ast.BinOp)):
                     problems.append(f"{where}: {name}() of built-up text")
+    return problems
+
+
+def test_no_eval_exec_or_string_parsing_on_user_text_in_the_source():
+    # In a fresh interpreter: CPython 3.11's ast.parse can raise a spurious SystemError ("AST
+    # constructor recursion depth mismatch") after an earlier test hit the recursion limit.
+    code = "import json, tests.test_security as t; print(json.dumps(t.scan_source()))"
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    problems = json.loads(done.stdout.strip().splitlines()[-1])
     assert problems == [], "\n".join(problems)
 
 

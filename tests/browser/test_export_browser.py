@@ -22,6 +22,7 @@ import pytest
 import zstandard
 
 import robots
+from tests.support.browser import ConsoleLog
 
 REPO = Path(__file__).resolve().parents[2]
 POSES_DEG = ("0,-90,90,-90,-90,0", "30,-60,45,-90,10,20")
@@ -136,6 +137,7 @@ def test_exported_page_opens_from_a_static_server_without_the_app(exported, new_
                     raise
                 time.sleep(0.1)
         page = new_page()
+        console = ConsoleLog().attach(page)  # the fixture checks again at teardown
         requests: list[str] = []
         page.on("request", lambda request: requests.append(request.url))
         page.goto(url, wait_until="domcontentloaded", timeout=30_000)
@@ -143,7 +145,7 @@ def test_exported_page_opens_from_a_static_server_without_the_app(exported, new_
         page.wait_for_function("() => [...document.querySelectorAll('canvas')].some(c => c.width > 0 && c.height > 0)",
                                timeout=30_000)
         page.wait_for_timeout(1500)  # let the recording play its first frames (errors would show now)
-        assert page.console_log.errors == [], page.console_log.errors
+        assert console.errors == [], console.errors
         outside = [u for u in requests if not u.startswith((f"http://127.0.0.1:{port}/", "data:", "blob:"))]
         assert outside == [], outside
     finally:
