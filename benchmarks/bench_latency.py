@@ -57,6 +57,7 @@ async def _measure(url: str) -> dict[int, list[float]]:
     results: dict[int, list[float]] = {}
     async with contextlib.AsyncExitStack() as stack:
         clients: list[tuple[viser_wire.WireClient, str]] = []
+        moves = 0  # q2 alternates across all rounds: every move is a change for every client
         for count in CLIENT_COUNTS:
             while len(clients) < count:
                 client = await stack.enter_async_context(viser_wire.WireClient.connect(url))
@@ -65,8 +66,12 @@ async def _measure(url: str) -> dict[int, list[float]]:
                 clients.append((client, client.slider_uuid(SLIDER)))
             latencies = []
             for round_index in range(ROUNDS[count]):
-                value = VALUES[round_index % 2]
-                latencies += await asyncio.gather(*(_one_move(c, uuid, value) for c, uuid in clients))
+                value = VALUES[moves % 2]
+                moves += 1
+                try:
+                    latencies += await asyncio.gather(*(_one_move(c, uuid, value) for c, uuid in clients))
+                except TimeoutError as error:
+                    raise TimeoutError(f"{url}: {count} clients, round {round_index}: {error}") from None
             results[count] = latencies
     return results
 

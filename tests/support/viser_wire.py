@@ -189,7 +189,21 @@ class WireClient:
                 else:
                     element.setdefault("props", {})[key] = value
         elif kind == "GuiRemoveMessage":
-            self.gui.pop(message.get("uuid"), None)
+            self._remove_gui(message.get("uuid"))
+
+    def _remove_gui(self, uuid: str | None) -> None:
+        """Forget an element and, as the browser does, everything inside it (folders, tabs)."""
+        removed = {uuid}
+        element = self.gui.pop(uuid, None)
+        if element is not None:
+            removed.update(element.get("props", {}).get("_tab_container_ids", ()))
+        while True:
+            inside = [u for u, m in self.gui.items() if m.get("container_uuid") in removed]
+            if not inside:
+                return
+            for u in inside:
+                removed.add(u)
+                removed.update(self.gui.pop(u).get("props", {}).get("_tab_container_ids", ()))
 
     async def send(self, message: Message) -> None:
         """Send one client->server message (plain msgpack)."""
@@ -203,19 +217,34 @@ class WireClient:
         """Press a GUI button (viser buttons report ``value: True``)."""
         await self.set_value(uuid, True)
 
-    def elements(self, kind: str | None = None) -> list[Message]:
-        """Live GUI elements, optionally only those of one message type (e.g. ``"GuiSliderMessage"``)."""
-        return [m for m in self.gui.values() if kind is None or m["type"] == kind]
+    def visible(self, uuid: str) -> bool:
+        """Whether a GUI element is shown: neither it nor any tracked container has ``visible: False``."""
+        seen = set()
+        while uuid in self.gui and uuid not in seen:
+            seen.add(uuid)
+            element = self.gui[uuid]
+            if element.get("props", {}).get("visible", True) is False:
+                return False
+            uuid = element.get("container_uuid")
+        return True
 
-    def labels(self, kind: str | None = None) -> list[str]:
+    def elements(self, kind: str | None = None, *, hidden: bool = False) -> list[Message]:
+        """Live GUI elements, optionally only those of one message type (e.g. ``"GuiSliderMessage"``);
+        hidden ones (``visible: False`` on them or a container) only with ``hidden=True``."""
+        return [
+            m for m in self.gui.values()
+            if (kind is None or m["type"] == kind) and (hidden or self.visible(m["uuid"]))
+        ]
+
+    def labels(self, kind: str | None = None, *, hidden: bool = False) -> list[str]:
         """Labels of the live GUI elements (``props.label``), in creation order."""
-        return [m["props"].get("label", "") for m in self.elements(kind)]
+        return [m["props"].get("label", "") for m in self.elements(kind, hidden=hidden)]
 
     def uuid_of(self, label: str, kind: str | None = None) -> str:
-        """The uuid of the live element with this exact label; KeyError naming the labels seen."""
+        """The uuid of the visible element with this exact label; KeyError naming the labels seen."""
         found = [m["uuid"] for m in self.elements(kind) if m["props"].get("label") == label]
         if len(found) != 1:
-            raise KeyError(f"{len(found)} GUI elements labelled {label!r}; labels seen: {self.labels(kind)}")
+            raise KeyError(f"{len(found)} visible GUI elements labelled {label!r}; labels seen: {self.labels(kind)}")
         return found[0]
 
     def value_of(self, uuid: str) -> Any:
