@@ -451,4 +451,5 @@ def skew_html(N: np.ndarray) -> str:
     ok = sym <= 1e-9 * max(scale, 1.0)
     verdict = ("skew-symmetric ✓" if ok else "NOT skew-symmetric ✗")
     return (f"<div style='font-size:0.85em'><b>D'(q) − 2C(q, q̇)</b> at this state: "
-            f"max |N + Nᵀ| = {sym:.1e} → {html.escape(verdict)}</div>" + mathview.numeric_matrix(N, 4))
+            f"max |N + Nᵀ| = {sym:.1e} → {html.escape(verdict)}</div>"
+            + f"<div style='overflow-x:auto'>{mathview.numeric_matrix(N, 4 if N.shape[0] <= 3 else 3)}</div>")

@@ -266,6 +266,7 @@ class Simulator:
             thread.join(timeout)
 
     def _run(self) -> None:
+        last_wall, last_t = time.perf_counter(), self.t
         try:
             while not self._stop.is_set():
                 if self.alive_check is not None and not self.alive_check():
@@ -274,16 +275,18 @@ class Simulator:
                 if not self._playing:
                     self._wake.wait(0.2)
                     self._wake.clear()
+                    last_wall, last_t = time.perf_counter(), self.t
                     continue
                 wall0 = time.perf_counter()
-                sim0 = self.t
                 deadline = wall0 + FRAME_S
                 with self._lock:
                     target = self.t + FRAME_S
                     while self.t < target - 0.5 * self.dt and time.perf_counter() < deadline:
                         self._step()
-                    wall = max(time.perf_counter() - wall0, 1e-9)
-                    frame = self._frame((self.t - sim0) / wall)
+                    now = time.perf_counter()
+                    # simulated seconds per wall second since the previous frame (sleep included)
+                    frame = self._frame((self.t - last_t) / max(now - last_wall, 1e-9))
+                    last_wall, last_t = now, self.t
                 if self.on_frame is not None and not self._stop.is_set():
                     self.on_frame(frame)
                 rest = deadline - time.perf_counter()

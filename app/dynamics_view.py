@@ -60,6 +60,8 @@ NUMBERS_INTERVAL_S = 0.1
 MAX_TORQUE_SLIDERS = 6
 DERIVE_TIMEOUT_S = 120.0
 
+DEFAULT_QD = (0.5, -0.3, 0.2, -0.4, 0.3, -0.2)
+"""q̇ for the numbers when none (or the wrong number of values) is typed: non-zero, so C and D' - 2C mean something."""
 DEFAULT_D = "[[m1*l1^2 + I1, 0], [0, I2]]"
 DEFAULT_V = "m1*g*l1*sin(q1)"
 DEFAULT_Q = "q1, q2"
@@ -262,8 +264,8 @@ class DynamicsView:
     # ------------------------------------------------------------------ numbers at the pose
     def state(self, n: int, source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
         """(q, q̇, q̈, description) for the numbers of a source with n joint variables."""
-        qd = dyn_model.parse_vector(self.w["qd"].value, n, "q̇") if self.w["qd"].value.strip() else np.zeros(n)
-        qdd = dyn_model.parse_vector(self.w["qdd"].value, n, "q̈") if self.w["qdd"].value.strip() else np.zeros(n)
+        qd = _rates(self.w["qd"].value, n, DEFAULT_QD)
+        qdd = _rates(self.w["qdd"].value, n, (0.0,) * MAX_TORQUE_SLIDERS)
         arm = self.arm
         if source in DRIVE_OF_SOURCE:
             q = self.drive_q.get(DRIVE_OF_SOURCE[source].key)
@@ -284,6 +286,8 @@ class DynamicsView:
             self.w["skew"].content = ""
             if self.model is None and self.model_source == ROBOT:
                 self.w["numeric_only"].content = _numeric_placeholder(self.arm)
+            elif self.model is None:
+                self.w["numeric_only"].visible = False
             return
         now = time.monotonic()
         if not force and now - self._last_numbers < NUMBERS_INTERVAL_S:
@@ -298,8 +302,9 @@ class DynamicsView:
                 self._numbers_timer.start()
             return
         self._last_numbers = now
-        if self.model is None:
-            if self.model_source == ROBOT and self.arm.links is not None and self.arm.gravity is not None:
+        if self.model is None:   # not derived (or the UR5): the numbers D, C, g at the pose, from numpy
+            if self.arm.links is not None and self.arm.gravity is not None:
+                self.w["numeric_only"].visible = True
                 self._render_numeric_only()
             return
         model = self.model
@@ -538,6 +543,16 @@ class DynamicsView:
             self.render_numbers()
 
 
+def _rates(text: str, n: int, default) -> np.ndarray:
+    """The typed q̇ or q̈ when it has n entries, else the default pattern (sources differ in n)."""
+    if text.strip():
+        try:
+            return dyn_model.parse_vector(text, n)
+        except InputError:
+            pass
+    return np.array(default[:n], dtype=float)
+
+
 def _small(text: str, *, error: bool = False) -> str:
     color = "#c62828" if error else "#37474f"
     return f"<div style='font-size:0.85em;color:{color}'>{html.escape(text)}</div>"
@@ -598,8 +613,9 @@ def build(session: "Session") -> DynamicsView:
             w["step_html"] = gui.add_html("")
             w["evaluate"] = gui.add_checkbox("evaluate at current pose", False,
                                              hint="Numbers beside the symbols at the slider pose (lambdified once)")
-            w["qd"] = gui.add_text("q̇ [rad/s]", "", hint="for the numbers: comma-separated; empty = 0", visible=False)
-            w["qdd"] = gui.add_text("q̈ [rad/s²]", "", hint="for the numbers: comma-separated; empty = 0", visible=False)
+            w["qd"] = gui.add_text("q̇ [rad/s]", "", hint="for the numbers: n values, comma-separated; empty = "
+                                   "0.5, -0.3, 0.2, ...", visible=False)
+            w["qdd"] = gui.add_text("q̈ [rad/s²]", "", hint="for the numbers: n values, comma-separated; empty = 0", visible=False)
             w["step_numbers"] = gui.add_html("")
             w["numeric_only"] = gui.add_html("", visible=False)
             w["skew"] = gui.add_html("")
