@@ -321,3 +321,85 @@ def test_divergence_is_reported_not_raised():
 
 def test_wrap_angles():
     np.testing.assert_allclose(dyn_sim.wrap_angles(np.array([3 * math.pi, 0.5]), ("R", "P")), [-math.pi, 0.5])
+
+
+# ---------------------------------------------------------------------------------- the view on a live session
+def test_view_on_a_live_session_derives_simulates_and_stops_when_the_tab_closes():
+    """In-process app + a raw websocket client (no browser): derive, numbers, drives, simulate, disconnect."""
+    import asyncio
+    import contextlib
+    import socket
+
+    from app import dynamics_view
+    from app import server as app_server
+    from tests.support.viser_wire import WireClient
+
+    def wait(predicate, timeout=60.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            time.sleep(0.02)
+        raise TimeoutError("condition not met")
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    app = app_server.start("127.0.0.1", port, robot="planar2r")
+    loop = asyncio.new_event_loop()
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
+    stack = contextlib.AsyncExitStack()
+    try:
+        asyncio.run_coroutine_threadsafe(stack.enter_async_context(WireClient.connect(f"http://127.0.0.1:{port}")),
+                                         loop).result(30)
+        wait(lambda: len(app.sessions) == 1 and getattr(next(iter(app.sessions.values())), "ready", True))
+        session = next(iter(app.sessions.values()))
+        view = dynamics_view.build(session)          # a second Dynamics tab, whose handle we keep
+
+        view.derive(dynamics_view.ROBOT)
+        wait(lambda: view.model is not None)
+        assert view.model.title.startswith(PLANAR.title) and "steps" in view.w["message"].content
+        c121 = next(i for i, s in enumerate(view.model.steps) if s.title == "Christoffel symbol c_121 = c_211")
+        with session.lock:
+            view.select_step(c121)
+            view.w["evaluate"].value = True
+            view.render_numbers(force=True)
+        ref = dynamics.numeric_dynamics(PLANAR).christoffel(session.q)[0, 1, 0]
+        assert f"{ref:.4g}".replace("-", "&#x2212;") in view.w["step_numbers"].content
+        assert "skew-symmetric ✓" in view.w["skew"].content
+
+        with session.lock:
+            view.show_drives(dynamics_view.SHOW_ALL)
+        assert all(d.root.visible for d in view.drives.values())
+        with session.lock:
+            view.show_drives(dyn_drives.DRIVES[2].title)
+        assert [d.root.visible for d in view.drives.values()] == [False, False, True]
+
+        with session.lock:
+            view.w["source"].value = dynamics_view.INSTRUCTOR
+            view.w["in_D"].value = "[[1, 0], [1, 1]]"
+        view.derive(dynamics_view.INSTRUCTOR)
+        wait(lambda: "must be symmetric" in view.w["message"].content)
+
+        q0 = session.q
+        with session.lock:
+            view.sim_reset(then_play=True)
+        wait(lambda: view.sim is not None and view.sim.alive and view.sim.t > 0.2)
+        assert np.linalg.norm(session.q - q0) > 1e-3, "the simulation does not move the arm"
+        with session.lock:
+            view.sim_pause()
+        t = view.sim.t
+        time.sleep(0.5)
+        assert view.sim.t == pytest.approx(t, abs=0.2), "a paused simulation kept integrating"
+        with session.lock:
+            view.sim_play()
+        wait(lambda: view.sim.t > t + 0.1)
+        sim = view.sim
+        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)     # the tab closes
+        wait(lambda: session.closed)
+        wait(lambda: not sim.alive, timeout=10)
+    finally:
+        loop.call_soon_threadsafe(loop.stop)
+        thread.join(5)
+        app.server.stop()
