@@ -1,5 +1,6 @@
 """Command line: ``python -m app [--host 127.0.0.1] [--port 8080] [--robot ur5] [--presenter]``;
-``python -m app export --robot ur5 --out DIR`` writes a static page (see :mod:`app.export`)."""
+``python -m app export --robot ur5 --out DIR`` writes a static page (see :mod:`app.export`);
+``python -m app check-lessons [PATH]`` validates lesson and exercise files (see :mod:`lessons.cli`)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,10 @@ import threading
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m app", description="Start the DH classroom server (viser) and print its URL.")
+    parser = argparse.ArgumentParser(
+        prog="python -m app", description="Start the DH classroom server (viser) and print its URL.",
+        epilog="Other commands: 'python -m app check-lessons [PATH]' validates lesson and exercise files; "
+               "'python -m app export --robot ur5 --out DIR' writes a static page that opens without the server.")
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
     parser.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")
     parser.add_argument("--robot", default="ur5", help="robot shown first (default ur5)")
@@ -49,6 +53,10 @@ def main(argv: list[str] | None = None) -> int:
         from .export import main as export_main  # noqa: PLC0415
 
         return export_main(argv[1:])
+    if argv[:1] == ["check-lessons"]:  # python -m app check-lessons [PATH]
+        from lessons.cli import check_lessons_main  # noqa: PLC0415
+
+        return check_lessons_main(argv[1:])
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("websockets").setLevel(logging.WARNING)
