@@ -135,3 +135,5 @@ def running_app(
     finally:
         _stop(process)
         reader.join(timeout=2)
+        if process.stdout is not None:
+            process.stdout.close()
