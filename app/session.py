@@ -33,6 +33,12 @@ Session API (for ``app/lesson_view.py`` and ``app/dynamics_view.py``, which defi
     Register ``fn(session)``, called after every pose / robot change (keep it cheap: it runs in the
     slider callback; use ``run_in_background`` for heavy work).
 
+Presenter mode: a follower tab is driven by ``Session.follow(shared)`` on the app's one broadcaster
+thread (``app/server.py``).  A :class:`SharedPose` holds what is the same for every follower (the
+kinematics, the frame quaternions, the slider values, the readout, the matrix HTML), computed once
+per presenter pose; ``follow`` only assigns what changed for its tab.  A follower's ``on_pose``
+callbacks run at most every ``MATRIX_INTERVAL_S`` (and once at the final pose), with the matrices.
+
 Threading: viser runs callbacks on a thread pool; every state change takes ``session.lock``
 (re-entrant), so the API above may be called from any thread.
 """
@@ -55,7 +61,7 @@ import robots
 from robots.ik import solve_ik
 
 from . import mathview
-from .scene import RobotScene, build_robot_scene, frame_camera
+from .scene import RobotScene, build_robot_scene, frame_camera, quat_wxyz
 
 if TYPE_CHECKING:  # pragma: no cover
     import viser
@@ -63,13 +69,52 @@ if TYPE_CHECKING:  # pragma: no cover
     from .panels import RobotPanels, SharedPanels
     from .server import App
 
-__all__ = ["Session", "singular_highlight", "format_readout"]
+__all__ = ["Session", "SharedPose", "singular_highlight", "format_readout"]
 
 log = logging.getLogger("app")
 
 HIGHLIGHT = (235, 40, 40)
 MATRIX_INTERVAL_S = 0.12
 """The numeric matrices are re-rendered at most this often while a slider moves (plus once after)."""
+
+
+@dataclass(frozen=True, eq=False)
+class SharedPose:
+    """One presenter pose, prepared once for every follower (``SharedPose.compute``)."""
+
+    arm: robots.Robot
+    q: np.ndarray
+    """(n,) float, radians / metres (already clipped to the limits)."""
+    kin: "robots.Kinematics"
+    frames: tuple
+    """Per DH frame i = 1..N: (12 floats of T_0^i's top rows, wxyz, position)."""
+    sliders: tuple[float, ...]
+    """The joint values as the sliders show them (degrees / metres)."""
+    readout: str
+    near: tuple[str, ...]
+    """Kinds of the singularity factors that are near (the highlight)."""
+    _matrices: dict = field(default_factory=dict)
+    """Selected DH row -> {"A"|"T"|"J": HTML}, filled on first use."""
+
+    @classmethod
+    def compute(cls, arm: robots.Robot, q) -> "SharedPose":
+        q = np.clip(np.array([float(x) for x in q]), *_limits(arm))
+        kin = robots.kinematics(arm, q)
+        T = kin.frames.tolist()
+        frames = []
+        for Ti in T[1:]:
+            key = (Ti[0][0], Ti[0][1], Ti[0][2], Ti[0][3], Ti[1][0], Ti[1][1], Ti[1][2], Ti[1][3],
+                   Ti[2][0], Ti[2][1], Ti[2][2], Ti[2][3])
+            frames.append((key, quat_wxyz(Ti), (key[3], key[7], key[11])))
+        readings = robots.singularities(arm, q) if arm.singularities else []
+        return cls(arm, q, kin, tuple(frames), tuple(_to_display(arm, k, q[k]) for k in range(arm.n)),
+                   format_readout(arm, kin, readings), tuple(r.factor.kind for r in readings if r.near))
+
+    def matrix_texts(self, row: int) -> dict[str, str]:
+        texts = self._matrices.get(row)
+        if texts is None:
+            texts = self._matrices[row] = _matrix_texts(self.arm, self.kin, row)
+        return texts
 
 
 @dataclass
@@ -108,6 +153,10 @@ class Session:
     _pose_callbacks: list[Callable] = field(default_factory=list)
     _robot_callbacks: list[Callable] = field(default_factory=list)
     _futures: set[Future] = field(default_factory=set)
+    _followed: SharedPose | None = None
+    """The shared pose this follower's scene, sliders and readout show (None: re-apply)."""
+    _followed_slow: SharedPose | None = None
+    """The shared pose its matrices and on_pose callbacks were last run for."""
 
     # ------------------------------------------------------------------ handles
     @property
@@ -169,6 +218,7 @@ class Session:
                         self._syncing = False
                     self._apply_overlay_widgets()
                 self._matrix_cache.clear()
+                self._followed = self._followed_slow = None
                 self._last_readout = ""
                 self._auto_highlight = ()
                 self._manual_highlight.clear()
@@ -191,6 +241,49 @@ class Session:
                 raise ValueError(f"{view.arm.name}: expected {view.arm.n} joint values, got {q.shape}")
             self._set_sliders(q)
             self._update(q, move_target=move_target)
+
+    def follow(self, shared: SharedPose, *, slow: bool = False) -> None:
+        """Presenter mode: show the presenter's pose (computed once for all followers, see
+        :class:`SharedPose`); only what changed is sent, in one atomic message group.  ``slow``: also
+        the numeric matrices and the ``on_pose`` callbacks (the broadcaster throttles these)."""
+        with self.lock:
+            view = self.view
+            if self.closed or view is None or view.arm is not shared.arm:
+                return
+            moved = self._followed is not shared
+            slow = slow and self._followed_slow is not shared
+            if not moved and not slow:
+                return
+            with self.client.atomic():
+                if moved:
+                    self._followed = shared
+                    view.q = shared.q
+                    sc = view.scene
+                    sent = sc._sent
+                    for i, (key, wxyz, position) in enumerate(shared.frames, start=1):
+                        if sent[i] != key:
+                            sent[i] = key
+                            h = sc.frames[i]
+                            h.wxyz = wxyz
+                            h.position = position
+                    self._syncing = True
+                    try:
+                        for s, value in zip(view.panels.sliders, shared.sliders):
+                            s.value = value
+                    finally:
+                        self._syncing = False
+                    if shared.readout != self._last_readout:
+                        self._last_readout = shared.readout
+                        view.panels.readout.content = shared.readout
+                    if shared.near != self._auto_highlight:
+                        self._auto_highlight = shared.near
+                        self._repaint_highlight()
+                if slow:
+                    self._followed_slow = shared
+                    self._last_matrix_time = time.monotonic()
+                    self._set_matrix_texts(shared.matrix_texts(view.panels.selected_row()))
+            if slow:
+                self._notify(self._pose_callbacks)
 
     def set_overlays(self, *, frames: bool | None = None, labels: bool | None = None,
                      meshes: bool | None = None, dh_row: int | None | bool = False) -> None:
@@ -349,6 +442,7 @@ class Session:
         """The per-update path: kinematics, N frame poses, target, readout; matrices throttled."""
         view = self._need_view()
         view.q = q
+        self._followed = self._followed_slow = None
         arm = view.arm
         kin = robots.kinematics(arm, q)
         frames = kin.frames.tolist()
@@ -395,17 +489,13 @@ class Session:
         self._last_matrix_time = time.monotonic()
         if kin is None:
             kin = robots.kinematics(view.arm, view.q)
-        p = view.panels
-        row = p.selected_row()
-        T = kin.frames
-        A = _rigid_inverse(T[row - 1]) @ T[row]
-        N = len(view.arm.dh)
-        updates = {
-            "A": (p.numeric_A, mathview.matrix_html(mathview.A_title(row, "numeric, current pose"), A)),
-            "T": (p.numeric_T, mathview.matrix_html(mathview.T_title(N, "numeric, current pose"), T[-1])),
-            "J": (p.numeric_J, mathview.matrix_html(mathview.J_title(N, "numeric"), kin.jacobian)),
-        }
-        for key, (handle, text) in updates.items():
+        self._set_matrix_texts(_matrix_texts(view.arm, kin, view.panels.selected_row()))
+
+    def _set_matrix_texts(self, texts: dict[str, str]) -> None:
+        """Assign the numeric matrix HTML; a handle is re-sent only if its text changed."""
+        p = self._need_view().panels
+        for key, handle in (("A", p.numeric_A), ("T", p.numeric_T), ("J", p.numeric_J)):
+            text = texts[key]
             if self._matrix_cache.get(key) != text:
                 self._matrix_cache[key] = text
                 handle.content = text
@@ -557,6 +647,16 @@ def format_readout(arm: robots.Robot, kin, readings) -> str:
     else:
         body = ""
     return f"<div style='font-size:0.9em;padding:2px 0'><div>{head}</div>{body}</div>"
+
+
+def _matrix_texts(arm: robots.Robot, kin, row: int) -> dict[str, str]:
+    """HTML of the numeric A_row, T_0^N and J of ``kin`` (keys "A", "T", "J")."""
+    T = kin.frames
+    A = _rigid_inverse(T[row - 1]) @ T[row]
+    N = len(arm.dh)
+    return {"A": mathview.matrix_html(mathview.A_title(row, "numeric, current pose"), A),
+            "T": mathview.matrix_html(mathview.T_title(N, "numeric, current pose"), T[-1]),
+            "J": mathview.matrix_html(mathview.J_title(N, "numeric"), kin.jacobian)}
 
 
 def _message(r) -> str:
