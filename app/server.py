@@ -4,6 +4,11 @@ Presenter mode (``--presenter``): the terminal prints ``presenter token: XXXX``.
 types it into "Presenter token" drives; every other tab follows the presenter's robot and pose
 live, with its joint controls disabled.  A wrong token changes nothing.  A later tab that types
 the right token takes over (the instructor may reload the page).
+
+The presenter's slider callback only stores the newest shared pose and wakes ONE broadcaster
+thread (``App._broadcast_loop``), which applies the newest pose to every follower: when it falls
+behind, intermediate poses are dropped, never the last one.  A robot switch is applied to the
+followers at once, in the presenter's callback (rare, and it builds scene trees).
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ import numpy as np
 
 import robots
 
-from .session import Session
+from .session import MATRIX_INTERVAL_S, Session, SharedPose
 
 if TYPE_CHECKING:  # pragma: no cover
     import viser
@@ -58,6 +63,15 @@ class App:
     """What the presenter shows (a name, or the Robot itself for a robot loaded from a file)."""
     shared_q: np.ndarray | None = None
     lock: threading.Lock = field(default_factory=threading.Lock)
+    _wake: threading.Event = field(default_factory=threading.Event)
+    """Set when the shared pose changed or a follower needs it (the broadcaster wakes)."""
+    _stop: threading.Event = field(default_factory=threading.Event)
+    _broadcaster: threading.Thread | None = None
+    _shared_pose: SharedPose | None = None
+    """The newest shared pose prepared for the followers (the broadcaster's own)."""
+    _shared_src: np.ndarray | None = None
+    """The shared_q that _shared_pose was computed from (identity: shared_q is replaced, not mutated)."""
+    _last_slow: float = 0.0
 
     @property
     def presenter_mode(self) -> bool:
@@ -67,6 +81,16 @@ class App:
         self.shared_robot = self.initial_robot
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
+        if self.presenter_mode:
+            self._broadcaster = threading.Thread(target=self._broadcast_loop, name="app-presenter", daemon=True)
+            self._broadcaster.start()
+
+    def shutdown(self) -> None:
+        """Stop the broadcaster, the worker pool and the viser server."""
+        self._stop.set()
+        self._wake.set()
+        self.executor.shutdown(wait=False, cancel_futures=True)
+        self.server.stop()
 
     # ------------------------------------------------------------------ sessions
     def _on_connect(self, client: "viser.ClientHandle") -> None:
@@ -93,6 +117,8 @@ class App:
         for name in EXTRA_VIEWS:
             _build_extra(session, name)
         session.ready = True
+        if self.presenter_mode:
+            self._wake.set()  # the presenter may have moved while this tab was being built
         log.info("tab %d ready in %.2f s (robot view %.2f s, lesson/dynamics views %.2f s)", client.client_id,
                  time.perf_counter() - t0, t1 - t0, time.perf_counter() - t1)
 
@@ -125,40 +151,109 @@ class App:
         session.follower = False
         with session.lock:
             session._set_follower_controls()
+            view = session.view
+            if view is not None:  # a follower's gizmo was not kept at its tool
+                view.scene.set_target(robots.fk(view.arm, view.q)[-1])
         session.status("You are the presenter: every other tab follows your robot and pose.")
         if old is not None and old is not session:
             old.follower = True
             with old.lock:
                 old._set_follower_controls()
             old.status("Another tab took over as presenter: following it.")
-        self._broadcast(session)
+        self._switch_followers()
+        self._wake.set()
 
     def pose_changed(self, session: Session, q: np.ndarray) -> None:
+        """The presenter moved: store the pose and wake the broadcaster (cheap: this runs in the
+        presenter's slider callback)."""
         if self.presenter_mode and session is self.presenter:
+            q = q.copy()
             with self.lock:
-                self.shared_q = q.copy()
-            self._broadcast(session)
+                self.shared_robot = arm = session.robot
+                self.shared_q = q
+                followers = self._followers()
+            for s in followers:  # their q reads the new pose at once; the broadcaster draws it
+                view = s.view
+                if view is not None and view.arm is arm:
+                    view.q = q
+            self._wake.set()
 
     def robot_changed(self, session: Session, name: str) -> None:
         if self.presenter_mode and session is self.presenter:
             with self.lock:
                 self.shared_robot = session.robot
                 self.shared_q = session.q
-            self._broadcast(session)
+            self._switch_followers()
+            self._wake.set()
 
-    def _broadcast(self, source: Session) -> None:
+    def _followers(self) -> list[Session]:
+        """The tabs that follow (built, open, not the presenter); call with ``self.lock`` held."""
+        return [s for s in self.sessions.values()
+                if s is not self.presenter and s.follower and s.ready and not s.closed]
+
+    def _switch_followers(self) -> None:
+        """Show the shared robot (and its pose as q) in every follower now; the broadcaster draws the pose."""
         with self.lock:
-            followers = [s for s in self.sessions.values() if s is not source and s.follower and not s.closed]
+            followers = self._followers()
             robot, q = self.shared_robot, self.shared_q
         for s in followers:
             try:
-                if s.view is None:
-                    continue
                 s.set_robot(robot)  # no-op when it already shows it
                 if q is not None and len(q) == s.robot.n:
-                    s.set_pose(q)
+                    s.view.q = np.array(q, dtype=float)  # type: ignore[union-attr]
             except Exception as exc:  # noqa: BLE001
                 s._report(exc, "following the presenter")
+
+    def _broadcast_loop(self) -> None:
+        """The broadcaster thread: newest pose to every follower; matrices and the followers'
+        on_pose callbacks at most every MATRIX_INTERVAL_S, and once more after the last move."""
+        slow_due = False
+        while not self._stop.is_set():
+            timeout = max(0.0, self._last_slow + MATRIX_INTERVAL_S - time.monotonic()) if slow_due else 1.0
+            if not self._wake.wait(timeout) and not slow_due:
+                if _server_stopped(self.server):
+                    return
+                continue
+            if self._stop.is_set():
+                return
+            self._wake.clear()
+            now = time.monotonic()
+            slow = now - self._last_slow >= MATRIX_INTERVAL_S
+            if slow:
+                self._last_slow = now
+            try:
+                self._broadcast(slow=slow)
+            except Exception:  # noqa: BLE001 - the thread must survive anything
+                log.exception("presenter broadcast failed")
+            slow_due = not slow
+
+    def _broadcast(self, *, slow: bool) -> None:
+        """One round: the newest shared pose to every follower (computed once, see SharedPose)."""
+        with self.lock:
+            followers = self._followers()
+            robot, q = self.shared_robot, self.shared_q
+        if q is None or not followers:
+            return
+        arm = robot if isinstance(robot, robots.Robot) else robots.load(robot)
+        if len(q) != arm.n:
+            return
+        if self._shared_src is not q or self._shared_pose is None or self._shared_pose.arm is not arm:
+            self._shared_pose = SharedPose.compute(arm, q)
+            self._shared_src = q
+        shared = self._shared_pose
+        for s in followers:
+            try:
+                if s.view is not None and s.view.arm is not arm:
+                    s.set_robot(arm)  # a tab that joined during a robot switch
+                s.set_pose(q)
+            except Exception as exc:  # noqa: BLE001
+                s._report(exc, "following the presenter")
+
+
+def _server_stopped(server) -> bool:
+    """True once ``server.stop()`` ended viser's event-loop thread (then the broadcaster ends too)."""
+    thread = getattr(getattr(server, "_websock_server", None), "_server_thread", None)
+    return thread is not None and not thread.is_alive()
 
 
 def _release_memory() -> None:
