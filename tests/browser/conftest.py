@@ -3,7 +3,7 @@ per-page console-error collection.
 
 * ``app_url`` / ``presenter_app``: one app process per test module (started on a free loopback port,
   waited for until HTTP 200, always stopped afterwards, even when a test fails);
-* ``browser``: one headless Chromium for the whole session (``/usr/bin/chromium``, never
+* ``browser``: one headless Chromium per test module (``/usr/bin/chromium``, never
   ``playwright install``); every browser test is skipped with a clear reason if it is missing;
 * ``new_page``: a factory for fresh tabs (each its own viser client; see its docstring);
   console errors and uncaught page errors on any of them fail the test at teardown.
@@ -42,7 +42,9 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.skip(reason=reason))
 
 
-@pytest.fixture(scope="session")
+# Module scope, not session: sync Playwright keeps an asyncio loop running in the main thread while
+# it lives, and every later ``asyncio.run()`` (the raw-websocket tests in tests/) would then fail.
+@pytest.fixture(scope="module")
 def playwright_instance():
     if not CHROMIUM.exists():
         pytest.skip(f"{CHROMIUM} is missing (apt-get install chromium); CI installs it")
@@ -52,7 +54,7 @@ def playwright_instance():
         yield playwright
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser(playwright_instance):
     browser = launch(playwright_instance)
     try:

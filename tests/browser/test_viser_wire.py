@@ -7,6 +7,7 @@ layout (``viser/infra/_infra.py``) and its version check.  No browser needed (no
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import math
 
 import numpy as np
@@ -14,6 +15,12 @@ import pytest
 import zstandard
 
 from tests.support import bare_viser, viser_wire
+
+
+def _run(coroutine):
+    """``asyncio.run`` in a fresh thread: safe even where another library runs a loop in this one."""
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coroutine).result()
 
 
 @pytest.fixture
@@ -62,7 +69,7 @@ def test_client_registers_sees_sliders_and_moves_one(bare):
             )
             assert "sin q5 = 0.50" in readout["updates"]["content"]
 
-    asyncio.run(scenario())
+    _run(scenario())
 
 
 def test_wrong_protocol_version_is_refused(bare):
@@ -74,4 +81,4 @@ def test_wrong_protocol_version_is_refused(bare):
                 await ws.recv()
             return closed.value.rcvd.code
 
-    assert asyncio.run(scenario()) == 1002
+    assert _run(scenario()) == 1002
