@@ -245,7 +245,7 @@ class App:
             try:
                 if s.view is not None and s.view.arm is not arm:
                     s.set_robot(arm)  # a tab that joined during a robot switch
-                s.set_pose(q)
+                s.follow(shared, slow=slow)
             except Exception as exc:  # noqa: BLE001
                 s._report(exc, "following the presenter")
 
