@@ -71,10 +71,18 @@ def test_bad_instructor_input_shows_a_message_not_a_traceback(planar_app, new_pa
     page.get_by_text("Instructor input: D(q), V(q)", exact=True).dispatch_event("click", timeout=TIMEOUT_MS)
     area = page.locator("xpath=//label[normalize-space(.)='D(q)']"
                         "/ancestor::div[contains(concat(' ', @class, ' '), ' mantine-Flex-root ')][1]//textarea")
-    area.wait_for(state="attached", timeout=TIMEOUT_MS)
-    area.fill("[[1, 0], [1, 1]]", force=True, timeout=TIMEOUT_MS)
-    area.dispatch_event("blur")
-    area.press("Tab", timeout=TIMEOUT_MS)
-    _click(page, "Derive from this input")
-    _wait_text(page, "must be symmetric: d12 and d21 differ")
+    area.wait_for(state="visible", timeout=TIMEOUT_MS)
+    area.fill("[[1, 0], [1, 1]]", timeout=TIMEOUT_MS)
+    area.press("Tab", timeout=TIMEOUT_MS)          # leaving the box sends its value
+    # viser sends a typed value debounced: if a click overtakes it, the old (valid) input is derived,
+    # so click again until the message for the typed text shows (bounded; no timing is asserted)
+    for attempt in range(3):
+        _click(page, "Derive from this input")
+        try:
+            _wait_text(page, "must be symmetric: d12 and d21 differ", timeout=20_000)
+            break
+        except Exception:  # noqa: BLE001
+            if attempt == 2:
+                page.screenshot(path="/tmp/dynshots/instr_fail.png", timeout=180_000)
+                raise
     assert TRACEBACK.search(page_text(page)) is None
