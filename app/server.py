@@ -72,6 +72,8 @@ class App:
     _shared_src: np.ndarray | None = None
     """The shared_q that _shared_pose was computed from (identity: shared_q is replaced, not mutated)."""
     _last_slow: float = 0.0
+    """When the broadcaster last finished a pass of matrices and on_pose callbacks."""
+    _slow_cursor: int = 0
 
     @property
     def presenter_mode(self) -> bool:
@@ -205,8 +207,9 @@ class App:
                 s._report(exc, "following the presenter")
 
     def _broadcast_loop(self) -> None:
-        """The broadcaster thread: newest pose to every follower; matrices and the followers'
-        on_pose callbacks at most every MATRIX_INTERVAL_S, and once more after the last move."""
+        """The broadcaster thread: the newest pose to every follower first; then, at most every
+        MATRIX_INTERVAL_S and once more after the last move, the matrices and the followers'
+        on_pose callbacks (that pass gives way as soon as a newer pose arrives)."""
         slow_due = False
         while not self._stop.is_set():
             timeout = max(0.0, self._last_slow + MATRIX_INTERVAL_S - time.monotonic()) if slow_due else 1.0
@@ -217,26 +220,23 @@ class App:
             if self._stop.is_set():
                 return
             self._wake.clear()
-            now = time.monotonic()
-            slow = now - self._last_slow >= MATRIX_INTERVAL_S
-            if slow:
-                self._last_slow = now
             try:
-                self._broadcast(slow=slow)
+                slow_due = not self._broadcast(slow=time.monotonic() - self._last_slow >= MATRIX_INTERVAL_S)
             except Exception:  # noqa: BLE001 - the thread must survive anything
                 log.exception("presenter broadcast failed")
-            slow_due = not slow
+                slow_due = False
 
-    def _broadcast(self, *, slow: bool) -> None:
-        """One round: the newest shared pose to every follower (computed once, see SharedPose)."""
+    def _broadcast(self, *, slow: bool) -> bool:
+        """One round: the newest shared pose (computed once, see SharedPose) to every follower, then
+        with ``slow`` the matrices and callbacks.  Returns False if the slow pass is still to do."""
         with self.lock:
             followers = self._followers()
             robot, q = self.shared_robot, self.shared_q
         if q is None or not followers:
-            return
+            return True
         arm = robot if isinstance(robot, robots.Robot) else robots.load(robot)
         if len(q) != arm.n:
-            return
+            return True
         if self._shared_src is not q or self._shared_pose is None or self._shared_pose.arm is not arm:
             self._shared_pose = SharedPose.compute(arm, q)
             self._shared_src = q
@@ -245,9 +245,24 @@ class App:
             try:
                 if s.view is not None and s.view.arm is not arm:
                     s.set_robot(arm)  # a tab that joined during a robot switch
-                s.follow(shared, slow=slow)
+                s.follow(shared)
             except Exception as exc:  # noqa: BLE001
                 s._report(exc, "following the presenter")
+        if not slow:
+            return False
+        # Start where the last interrupted pass stopped, so that while the presenter keeps moving
+        # every follower's matrices still refresh in turn.
+        k = self._slow_cursor % len(followers)
+        for i, s in enumerate(followers[k:] + followers[:k]):
+            if self._wake.is_set():  # a newer pose: poses first, the rest of this pass later
+                self._slow_cursor = k + i
+                return False
+            try:
+                s.follow(shared, slow=True)
+            except Exception as exc:  # noqa: BLE001
+                s._report(exc, "following the presenter")
+        self._last_slow = time.monotonic()
+        return True
 
 
 def _server_stopped(server) -> bool:

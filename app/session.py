@@ -263,9 +263,7 @@ class Session:
                     for i, (key, wxyz, position) in enumerate(shared.frames, start=1):
                         if sent[i] != key:
                             sent[i] = key
-                            h = sc.frames[i]
-                            h.wxyz = wxyz
-                            h.position = position
+                            _set_frame_pose(sc.frames[i], wxyz, position)
                     self._syncing = True
                     try:
                         for s, value in zip(view.panels.sliders, shared.sliders):
@@ -647,6 +645,36 @@ def format_readout(arm: robots.Robot, kin, readings) -> str:
     else:
         body = ""
     return f"<div style='font-size:0.9em;padding:2px 0'><div>{head}</div>{body}</div>"
+
+
+def _set_frame_pose(handle, wxyz: tuple[float, ...], position: tuple[float, ...]) -> None:
+    """``handle.wxyz = wxyz; handle.position = position`` without viser's per-setter cast and numpy
+    ``allclose`` (~30 us each, the bulk of a follower's update; the caller has already compared the
+    pose).  Queues the same two messages the setters would; on a viser without these internals it
+    falls back to the setters."""
+    impl = getattr(handle, "_impl", None)
+    queue = getattr(getattr(impl, "api", None), "_queue_scene_message", None)
+    messages = _viser_messages()
+    if queue is None or messages is None or getattr(impl, "removed", False) \
+            or getattr(getattr(impl, "wxyz", None), "shape", None) != (4,) \
+            or getattr(getattr(impl, "position", None), "shape", None) != (3,):
+        handle.wxyz = wxyz
+        handle.position = position
+        return
+    impl.wxyz[:] = wxyz
+    impl.position[:] = position
+    queue(messages.SetOrientationMessage(impl.name, wxyz))
+    queue(messages.SetPositionMessage(impl.name, position))
+
+
+def _viser_messages():
+    """viser's message classes (None if this viser lays them out differently)."""
+    try:
+        from viser import _messages  # noqa: PLC0415
+    except ImportError:
+        return None
+    ok = hasattr(_messages, "SetOrientationMessage") and hasattr(_messages, "SetPositionMessage")
+    return _messages if ok else None
 
 
 def _matrix_texts(arm: robots.Robot, kin, row: int) -> dict[str, str]:
