@@ -28,6 +28,7 @@ from lessons import BrokenLesson, Lesson, ProgressStore, load_lessons, load_libr
 from lessons.exercises import check_exercise, check_pose, ghost_robot, implied_robot
 from lessons.model import Exercise, Step
 from lessons.render import to_html
+from .scene import world_rotation
 
 if TYPE_CHECKING:  # pragma: no cover
     from .session import Session
@@ -283,7 +284,8 @@ class LessonView:
                     if hd is not None:
                         hd.visible = False
                 continue
-            points = robots.fk(arm, s.q)[:, :3, 3]
+            # Drawn in world coordinates, like the robot's root (DH frame 0 turned so gravity is down).
+            points = robots.fk(arm, s.q)[:, :3, 3] @ world_rotation(s.robot).T
             segments = np.stack([points[:-1], points[1:]], axis=1)
             if handle is None:
                 self.handles[key] = s.scene.add_line_segments(f"/lessons/{key}", segments, color, thickness=0.025)

@@ -2,7 +2,7 @@
 
 Scene tree (slash paths; a child's pose is relative to its parent):
 
-    /robots/<name>                      root, at the world origin = DH frame 0
+    /robots/<name>                      root = DH frame 0, at the world origin, turned so gravity points down
     /robots/<name>/frame<i>             one node per DH frame i = 0..N, pose T_0_i (set per update)
         .../axes                        x red, y green, z blue (the DH frame overlay)
         .../label                       "{i}"
@@ -209,6 +209,34 @@ class RobotScene:
             h.visible = False
 
 
+def world_rotation(arm: robots.Robot) -> np.ndarray:
+    """(3, 3) R_world_0: how DH frame 0 is turned in the 3D view so that the robot's gravity points down.
+
+    The view's "down" is -z.  A planar arm moving in a vertical x0-y0 plane (gravity along -y0, as in
+    Spong's 2R) is stood up: y0 becomes the view's z.  Identity when gravity is already along -z0 or
+    the robot has none.
+
+    >>> import robots
+    >>> world_rotation(robots.load("planar2r")).round(6).tolist()
+    [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
+    >>> bool(np.allclose(world_rotation(robots.load("ur5")), np.eye(3)))
+    True
+    """
+    g = np.zeros(3) if arm.gravity is None else np.asarray(arm.gravity, dtype=float)
+    norm = float(np.linalg.norm(g))
+    if norm == 0.0:
+        return np.eye(3)
+    g = g / norm
+    down = np.array([0.0, 0.0, -1.0])
+    axis = np.cross(g, down)
+    s, c = float(np.linalg.norm(axis)), float(g @ down)
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    k = axis / s
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
 def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
     """Add the whole tree for ``arm`` under ``prefix`` to a viser scene (client.scene), once."""
     T0 = robots.fk(arm, arm.home)
@@ -216,7 +244,7 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
     axes_length = 0.12 * L
     axes_radius = axes_length / 22.0
     r = arm.visual.link_radius if arm.visual.urdf is None else 0.03
-    root = scene.add_frame(prefix, show_axes=False)
+    root = scene.add_frame(prefix, show_axes=False, wxyz=quat_wxyz(world_rotation(arm)))
     frames, axes, labels, parts, z_lines = [], [], [], [], []
     base_colors: dict[int, tuple[int, int, int]] = {}
     N = len(arm.dh)
@@ -318,7 +346,7 @@ def camera_pose(arm: robots.Robot) -> tuple[tuple[float, float, float], tuple[fl
 
     The look-at point is shifted to the camera's right so the arm sits left of the screen centre,
     clear of the control panel on the right."""
-    P = robots.fk(arm, arm.home)[:, :3, 3]
+    P = robots.fk(arm, arm.home)[:, :3, 3] @ world_rotation(arm).T
     lo, hi = P.min(axis=0), P.max(axis=0)
     centre = (lo + hi) / 2.0
     extent = max(float(np.linalg.norm(hi - lo)) / 2.0, 0.35 * reach(arm), 0.25)
