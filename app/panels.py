@@ -10,7 +10,7 @@ Layout, top to bottom (labels are what the browser tests look for):
                      "singular — wrist singularity: sin q5 = 0.01" or "regular pose · closest factor: ..."
     tabs: Jacobian | Matrices | View | (lesson / dynamics tabs)
       Jacobian: numeric J, "Jump to <kind> singularity" buttons, "Derive det J (symbolic)"
-      Matrices: DH table, dropdown "Matrix A_i" (A_1..A_N), numeric A_i and T_0^N,
+      Matrices: DH table, dropdown "Matrix Aᵢ" (A₁..A_N), numeric A_i and T_0^N,
                 button "Derive symbolic A_i, T, J"
       View:     checkboxes "Frames", "Labels", "Meshes", dropdown "DH parameters of row"
 """
@@ -81,7 +81,25 @@ class RobotPanels:
     """(A_i blocks, T, J) once derived."""
 
     def selected_row(self) -> int:
-        return int(self.row.value.split("_")[-1])
+        return a_index(self.row.value)
+
+
+_TO_SUBSCRIPT = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+_FROM_SUBSCRIPT = str.maketrans("₀₁₂₃₄₅₆₇₈₉", "0123456789")
+
+
+def a_name(i: int) -> str:
+    """ "A₆": the dropdown's name of A_i, with a Unicode subscript (dropdowns cannot show MathML).
+
+    >>> a_name(12), a_index(a_name(12))
+    ('A₁₂', 12)
+    """
+    return "A" + str(i).translate(_TO_SUBSCRIPT)
+
+
+def a_index(name: str) -> int:
+    """The row i of a dropdown name made by :func:`a_name`."""
+    return int(name[1:].translate(_FROM_SUBSCRIPT))
 
 
 def build_shared_panels(session: "Session", *, presenter_mode: bool) -> SharedPanels:
@@ -165,8 +183,8 @@ def build_robot_panels(session: "Session", view: "RobotView") -> RobotPanels:
                 "shows the manipulability √det(JᵀJ) (the product of the singular values) instead."))
     with sp.mat_tab:
         dh_table = gui.add_html(mathview.wrap("DH table (standard DH)", "<i>loading…</i>"))
-        row = gui.add_dropdown("Matrix A_i", tuple(f"A_{i}" for i in range(1, len(arm.dh) + 1)),
-                               initial_value=f"A_{len(arm.dh)}")
+        row = gui.add_dropdown("Matrix Aᵢ", tuple(a_name(i) for i in range(1, len(arm.dh) + 1)),
+                               initial_value=a_name(len(arm.dh)))
         numeric_A = gui.add_html("")
         numeric_T = gui.add_html("")
         sym_button = gui.add_button("Derive symbolic A_i, T, J")

@@ -260,7 +260,7 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
         parts.append([])
         if i < N:
             z_lines.append(scene.add_line_segments(
-                f"{prefix}/frame{i}/zaxis", np.array([[[0.0, 0.0, -1.5 * L], [0.0, 0.0, 1.5 * L]]]),
+                f"{prefix}/frame{i}/zaxis", np.array([[[0.0, 0.0, -0.8 * L], [0.0, 0.0, 0.8 * L]]]),
                 AXIS_LINE_COLOR, thickness=3.0, thickness_units="screen", visible=False))
 
     mesh_parts = _mesh_arrays(arm)
