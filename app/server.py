@@ -13,6 +13,7 @@ followers at once, in the presenter's callback (rare, and it builds scene trees)
 
 from __future__ import annotations
 
+import gc
 import hmac
 import importlib
 import importlib.util
@@ -119,6 +120,10 @@ class App:
         for name in EXTRA_VIEWS:
             _build_extra(session, name)
         session.ready = True
+        # A tab is ~10^5 long-lived objects; with a class connected, one full (generation 2) garbage
+        # collection scans them all and stops every thread for ~0.5 s (measured: the presenter's
+        # 95th-percentile lag).  Frozen objects are skipped by the collector; a departure unfreezes.
+        gc.freeze()
         if self.presenter_mode:
             self._wake.set()  # the presenter may have moved while this tab was being built
         log.info("tab %d ready in %.2f s (robot view %.2f s, lesson/dynamics views %.2f s)", client.client_id,
@@ -131,6 +136,7 @@ class App:
                 self.presenter = None
         if session is not None:
             session.close()
+            gc.unfreeze()  # the departed tab's cycles become collectable again (frozen at the next connect)
             if not self.sessions:
                 # viser drops the connection's buffers after this callback: trim a moment later.
                 timer = threading.Timer(2.0, _release_memory)
@@ -275,8 +281,8 @@ def _release_memory() -> None:
     """Give the memory of departed tabs back to the OS: glibc keeps freed heap pages otherwise, so
     after a class of 60 tabs the server would stay at its peak RSS (tests/test_load.py)."""
     import ctypes  # noqa: PLC0415
-    import gc  # noqa: PLC0415
 
+    gc.unfreeze()
     gc.collect()
     try:
         ctypes.CDLL("libc.so.6").malloc_trim(0)
