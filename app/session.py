@@ -45,6 +45,7 @@ Threading: viser runs callbacks on a thread pool; every state change takes ``ses
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import random
@@ -667,6 +668,7 @@ def _set_frame_pose(handle, wxyz: tuple[float, ...], position: tuple[float, ...]
     queue(messages.SetPositionMessage(impl.name, position))
 
 
+@functools.lru_cache(maxsize=None)
 def _viser_messages():
     """viser's message classes (None if this viser lays them out differently)."""
     try:

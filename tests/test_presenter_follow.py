@@ -1,0 +1,69 @@
+"""Presenter mode's follower fast path (``Session.follow`` on the app's broadcaster thread).
+
+A burst of presenter poses is coalesced (intermediate poses may be dropped), so the assertions are on
+where every follower ends: its frame poses on the wire against ``robots.fk`` (quaternions via scipy,
+not the app's own ``quat_wxyz``), its sliders against the pose in degrees, and its readout, numeric
+matrices and highlight against what the presenter's own full update path (``Session._update``) shows.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+import robots
+from tests.test_app_unit import _clients, _run, _running, _wait
+
+
+def _last(client, kind: str, name: str) -> dict:
+    return next(m for m in reversed(client.messages) if m.get("type") == kind and m.get("name") == name)
+
+
+def test_followers_end_on_the_presenters_last_pose_with_the_full_paths_texts():
+    arm = robots.load("ur5")
+    rng = np.random.default_rng(7)
+    poses = [rng.uniform(-2.5, 2.5, arm.n) for _ in range(40)]
+    poses[-1][4] = 0.0  # end at the wrist singularity: readout warning and highlight
+    with _running(robot="ur5", presenter=True) as (app, url):
+        with _clients(url, 3) as (loop, clients):
+            _wait(lambda: len(app.sessions) == 3 and all(s.ready for s in app.sessions.values()))
+            by_uuid = {s.shared.token._impl.uuid: s for s in app.sessions.values()}
+            sessions = [by_uuid[c.uuid_of("Presenter token")] for c in clients]
+            presenter, followers = sessions[0], sessions[1:]
+            seen = []
+            followers[0].on_pose(lambda s: seen.append(s.q))
+            app.try_presenter(presenter, app.token)
+            assert app.presenter is presenter
+            for q in poses:  # one burst, faster than any broadcast round
+                presenter.set_pose(q)
+            final = presenter.q
+            assert np.allclose(final, poses[-1])  # within the UR5's limits: nothing clipped
+
+            labels = arm.joint_labels
+            for c in clients[1:]:
+                _run(loop, c.wait_until(timeout=40, condition=lambda cl: all(
+                    abs(cl.value_of(cl.slider_uuid(f"{labels[k]} [deg]")) - math.degrees(final[k])) < 1e-6
+                    for k in range(arm.n))))
+            _wait(lambda: all(f.view.panels.numeric_T.content == presenter.view.panels.numeric_T.content
+                              and f.view.panels.numeric_J.content == presenter.view.panels.numeric_J.content
+                              for f in followers))
+            T = robots.fk(arm, final)
+            for c in clients[1:]:
+                _run(loop, asyncio.sleep(0.3))  # the last messages of the round
+                for i in range(1, len(arm.dh) + 1):
+                    name = f"/robots/ur5/frame{i}"
+                    assert np.allclose(_last(c, "SetPositionMessage", name)["position"], T[i][:3, 3], atol=1e-9)
+                    x, y, z, w = Rotation.from_matrix(T[i][:3, :3]).as_quat()
+                    got = np.array(_last(c, "SetOrientationMessage", name)["wxyz"])
+                    assert abs(abs(got @ np.array([w, x, y, z])) - 1.0) < 1e-9, (i, got)
+            for f in followers:
+                assert np.allclose(f.q, final)
+                assert f.view.panels.readout.content == presenter.view.panels.readout.content
+                assert "wrist" in f.view.panels.readout.content and "singular" in f.view.panels.readout.content
+                assert "wrist" in f._auto_highlight and f._auto_highlight == presenter._auto_highlight
+                assert all(sl.disabled for sl in f.view.panels.sliders)
+            _wait(lambda: seen and np.allclose(seen[-1], final))  # its on_pose callbacks ran at the last pose
+
