@@ -87,8 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         pass
     print("stopping…", flush=True)
-    app.executor.shutdown(wait=False, cancel_futures=True)
-    app.server.stop()
+    app.shutdown()
     return 0
 
 
