@@ -230,6 +230,8 @@ class Session:
                 new.scene.target.visible = bool(self.shared.ik.value) and not self.follower
             if old is not None:
                 frame_camera(self.client, arm)
+                if not self.follower:  # a status about the previous robot would now be wrong
+                    self.status(f"Showing {arm.title} ({arm.n} joints).")
         self._notify(self._robot_callbacks)
         self.app.robot_changed(self, name)
 

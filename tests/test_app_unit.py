@@ -333,6 +333,9 @@ def test_symbolic_buttons_fill_the_panels_and_three_link_has_no_det():
             _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
             s = next(iter(app.sessions.values()))
             p = s.view.panels
+            # The server-side tab is ready; wait until this client has received its buttons too.
+            _run(loop, c.wait_until(timeout=60, condition=lambda cl: any(
+                m["props"].get("label") == "Derive symbolic A_i, T, J" for m in cl.elements("GuiButtonMessage"))))
             _run(loop, c.click(c.uuid_of("Derive symbolic A_i, T, J", "GuiButtonMessage")))
             _wait(lambda: "<math" in p.symbolic_T.content and "<math" in p.symbolic_J.content)
             assert "(symbolic)" in p.symbolic_A.content
