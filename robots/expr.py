@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import ast
 import math
+import operator
 import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
@@ -77,6 +78,8 @@ class Limits:
 
 DEFAULT_LIMITS = Limits()
 
+#: The arithmetic of a formula's binary nodes, for floats and sympy alike.
+_BINARY = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv, "**": operator.pow}
 _BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 
 
@@ -126,16 +129,8 @@ class Formula:
                 return vals[0]
             if k == "call":
                 return float(FUNCTIONS[self.value](*vals))
-            a, b = vals
-            if k == "+":
-                return a + b
-            if k == "-":
-                return a - b
-            if k == "*":
-                return a * b
-            if k == "/":
-                return a / b
-            return float(a**b)
+            value = _BINARY[k](*vals)
+            return float(value) if k == "**" else value
         except (ValueError, ZeroDivisionError, OverflowError, TypeError) as exc:
             raise FormulaError(f"cannot evaluate: {exc}") from None
 
@@ -208,16 +203,7 @@ class Formula:
             if k == "call":
                 fn = {"abs": sp.Abs, "log": sp.log, "exp": sp.exp, "sqrt": sp.sqrt}.get(node.value)
                 return (fn or getattr(sp, node.value))(*vals)
-            a, b = vals
-            if k == "+":
-                return a + b
-            if k == "-":
-                return a - b
-            if k == "*":
-                return a * b
-            if k == "/":
-                return a / b
-            return a**b
+            return _BINARY[k](*vals)
 
         return build(self)
 
