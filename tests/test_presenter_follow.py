@@ -30,6 +30,10 @@ def test_followers_end_on_the_presenters_last_pose_with_the_full_paths_texts():
     with _running(robot="ur5", presenter=True) as (app, url):
         with _clients(url, 3) as (loop, clients):
             _wait(lambda: len(app.sessions) == 3 and all(s.ready for s in app.sessions.values()))
+            # The server-side tabs are ready; wait until each client has received its widgets too.
+            for c in clients:
+                _run(loop, c.wait_until(timeout=60, condition=lambda cl: any(
+                    m["props"].get("label") == "Presenter token" for m in cl.elements("GuiTextMessage"))))
             by_uuid = {s.shared.token._impl.uuid: s for s in app.sessions.values()}
             sessions = [by_uuid[c.uuid_of("Presenter token")] for c in clients]
             presenter, followers = sessions[0], sessions[1:]
