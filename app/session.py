@@ -684,7 +684,7 @@ def _viser_messages():
 def _matrix_texts(arm: robots.Robot, kin, row: int) -> dict[str, str]:
     """HTML of the numeric A_row, T_0^N and J of ``kin`` (keys "A", "T", "J")."""
     T = kin.frames
-    A = _rigid_inverse(T[row - 1]) @ T[row]
+    A = robots.rigid_inverse(T[row - 1]) @ T[row]
     N = len(arm.dh)
     return {"A": mathview.matrix_html(mathview.A_title(row, "numeric, current pose"), A),
             "T": mathview.matrix_html(mathview.T_title(N, "numeric, current pose"), T[-1]),
@@ -747,13 +747,6 @@ def _to_display(arm: robots.Robot, k: int, value: float) -> float:
 def _from_display(arm: robots.Robot, k: int, value: float) -> float:
     return math.radians(float(value)) if arm.joint_types[k] == "R" else float(value)
 
-
-def _rigid_inverse(T: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    R = T[:3, :3]
-    out[:3, :3] = R.T
-    out[:3, 3] = -R.T @ T[:3, 3]
-    return out
 
 
 def _quat_to_matrix(wxyz) -> np.ndarray:

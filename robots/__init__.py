@@ -9,7 +9,7 @@ Nothing here imports the UI; sympy and trimesh are imported only by the function
 """
 
 from .expr import FormulaError, parse
-from .kinematics import Kinematics, fk, jacobian, kinematics, kinematics_batch, manipulability
+from .kinematics import Kinematics, fk, jacobian, kinematics, kinematics_batch, manipulability, rigid_inverse
 from .model import DHRow, LinkInertia, Robot, SingularityFactor, Visual
 from .registry import RobotFileError, load, load_file, names
 from .singularity import SingularityReading, singularities
@@ -33,5 +33,6 @@ __all__ = [
     "manipulability",
     "names",
     "parse",
+    "rigid_inverse",
     "singularities",
 ]

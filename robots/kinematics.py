@@ -34,7 +34,8 @@ import numpy as np
 
 from .model import Robot
 
-__all__ = ["Kinematics", "TASK_ROWS", "fk", "jacobian", "kinematics", "kinematics_batch", "manipulability"]
+__all__ = ["Kinematics", "TASK_ROWS", "fk", "jacobian", "kinematics", "kinematics_batch", "manipulability",
+           "rigid_inverse"]
 
 #: Names of the rows of the geometric Jacobian, in order ([v; omega]).
 TASK_ROWS = ("vx", "vy", "vz", "wx", "wy", "wz")
@@ -121,6 +122,21 @@ def manipulability(J: np.ndarray) -> float:
     6.0
     """
     return _det_and_manipulability(np.asarray(J, dtype=float))[1]
+
+
+def rigid_inverse(T: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid (4, 4) transform: [R p; 0 1]^-1 = [R^T  -R^T p; 0 1].
+
+    >>> import robots
+    >>> T = robots.fk(robots.load("ur5"), [0.1, -1.0, 1.2, 0.3, 0.5, -0.7])
+    >>> bool(np.allclose(rigid_inverse(T[3]) @ T[3], np.eye(4)))
+    True
+    """
+    out = np.eye(4)
+    R = T[:3, :3]
+    out[:3, :3] = R.T
+    out[:3, 3] = -R.T @ T[:3, 3]
+    return out
 
 
 def task_row_indices(arm: Robot) -> list[int]:

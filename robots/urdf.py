@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
-from .kinematics import fk
+from .kinematics import fk, rigid_inverse
 from .model import Robot
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -184,7 +184,7 @@ def urdf_frames(arm: Robot, q: Sequence[float]) -> dict[str, np.ndarray]:
             T = T @ _joint_motion(joint, q[k])
         world[name] = T
     base = arm.visual.base_link or tree.root
-    T_base_world = _inverse(world[base])
+    T_base_world = rigid_inverse(world[base])
     return {name: T_base_world @ T for name, T in world.items()}
 
 
@@ -228,7 +228,7 @@ def _visual_meshes(arm: Robot) -> tuple[MeshPart, ...]:
     parts: list[MeshPart] = []
     for link in urdf.robot.links:
         i = frame_of_link(arm, link.name)
-        T_frame_link = _inverse(frames[i]) @ links[link.name]
+        T_frame_link = rigid_inverse(frames[i]) @ links[link.name]
         for v, visual in enumerate(link.visuals):
             geometry = visual.geometry
             if geometry is None or geometry.mesh is None:
@@ -248,11 +248,3 @@ def _visual_meshes(arm: Robot) -> tuple[MeshPart, ...]:
                 parts.append(MeshPart(i, tag, mesh, T, link.name))
     return tuple(parts)
 
-
-def _inverse(T: np.ndarray) -> np.ndarray:
-    """Inverse of a rigid (4, 4) transform."""
-    out = np.eye(4)
-    R = T[:3, :3]
-    out[:3, :3] = R.T
-    out[:3, 3] = -R.T @ T[:3, 3]
-    return out

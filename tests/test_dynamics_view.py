@@ -9,6 +9,7 @@ the drive configurations, hand-derived equations for the instructor example, and
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
@@ -334,13 +335,9 @@ def test_view_on_a_live_session_derives_simulates_and_stops_when_the_tab_closes(
     from app import server as app_server
     from tests.support.viser_wire import WireClient
 
-    def wait(predicate, timeout=60.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return
-            time.sleep(0.02)
-        raise TimeoutError("condition not met")
+    from tests.test_app_unit import _wait
+
+    wait = functools.partial(_wait, timeout=60.0)
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -79,7 +79,7 @@ def rotation_dh_link(arm: robots.Robot, i: int, link: str, samples: int = 20) ->
 def link_offset(arm: robots.Robot, i: int, link: str) -> np.ndarray:
     """(4, 4) T_i_link at the home configuration (constant: checked by tests/test_urdf.py)."""
     T_i = robots.fk(arm, arm.home)[i]
-    return robots.urdf._inverse(T_i) @ robots.urdf.urdf_frames(arm, arm.home)[link]
+    return robots.rigid_inverse(T_i) @ robots.urdf.urdf_frames(arm, arm.home)[link]
 
 
 def dh_inertias(arm: robots.Robot | None = None) -> list[dict]:
