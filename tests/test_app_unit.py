@@ -67,9 +67,14 @@ def _clients(url, count=1):
     thread.start()
 
     async def open_all():
-        return [await stack.enter_async_context(WireClient.connect(url)) for _ in range(count)]
+        clients = [await stack.enter_async_context(WireClient.connect(url)) for _ in range(count)]
+        # A tab's widgets arrive in build order (shared panels, then the robot's sliders): once a
+        # client holds a joint slider it also holds the Robot dropdown and the Presenter token.
+        for c in clients:
+            await c.wait_until(timeout=60, condition=lambda cl: bool(cl.elements("GuiSliderMessage")))
+        return clients
 
-    clients = asyncio.run_coroutine_threadsafe(open_all(), loop).result(30)
+    clients = asyncio.run_coroutine_threadsafe(open_all(), loop).result(90)
     try:
         yield loop, clients
     finally:
