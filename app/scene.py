@@ -26,7 +26,7 @@ import numpy as np
 
 import robots
 
-__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "quat_wxyz", "reach"]
+__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "quat_wxyz", "reach", "set_node_pose"]
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +54,37 @@ def quat_wxyz(R) -> tuple[float, float, float, float]:
         return ((r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s)
     s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
     return ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
+
+
+def set_node_pose(handle, wxyz: tuple[float, ...], position: tuple[float, ...]) -> None:
+    """``handle.wxyz = wxyz; handle.position = position`` without viser's per-setter cast and numpy
+    ``allclose`` (~30 us each, the bulk of a follower's update; the caller has already compared the
+    pose).  Queues the same two messages the setters would; on a viser without these internals it
+    falls back to the setters."""
+    impl = getattr(handle, "_impl", None)
+    queue = getattr(getattr(impl, "api", None), "_queue_scene_message", None)
+    messages = _viser_messages()
+    if queue is None or messages is None or getattr(impl, "removed", False) \
+            or getattr(getattr(impl, "wxyz", None), "shape", None) != (4,) \
+            or getattr(getattr(impl, "position", None), "shape", None) != (3,):
+        handle.wxyz = wxyz
+        handle.position = position
+        return
+    impl.wxyz[:] = wxyz
+    impl.position[:] = position
+    queue(messages.SetOrientationMessage(impl.name, wxyz))
+    queue(messages.SetPositionMessage(impl.name, position))
+
+
+@lru_cache(maxsize=None)
+def _viser_messages():
+    """viser's message classes (None if this viser lays them out differently)."""
+    try:
+        from viser import _messages  # noqa: PLC0415
+    except ImportError:
+        return None
+    ok = hasattr(_messages, "SetOrientationMessage") and hasattr(_messages, "SetPositionMessage")
+    return _messages if ok else None
 
 
 @lru_cache(maxsize=None)
@@ -156,13 +187,10 @@ class RobotScene:
             if sent[i] == pose:
                 continue
             sent[i] = pose
-            h = frames[i]
-            h.wxyz = quat_wxyz(Ti)
-            h.position = (pose[3], pose[7], pose[11])
+            set_node_pose(frames[i], quat_wxyz(Ti), (pose[3], pose[7], pose[11]))
 
     def set_target(self, T_tool: np.ndarray) -> None:
-        self.target.position = (T_tool[0][3], T_tool[1][3], T_tool[2][3])
-        self.target.wxyz = quat_wxyz(T_tool)
+        set_node_pose(self.target, quat_wxyz(T_tool), (T_tool[0][3], T_tool[1][3], T_tool[2][3]))
 
     def set_overlays(self, *, frames: bool | None = None, labels: bool | None = None,
                      meshes: bool | None = None, dh_row: int | None | bool = False) -> None:

@@ -75,6 +75,9 @@ class App:
     _last_slow: float = 0.0
     """When the broadcaster last finished a pass of matrices and on_pose callbacks."""
     _slow_cursor: int = 0
+    _matrices_due: dict = field(default_factory=dict)
+    """Session -> None: tabs whose numeric matrices wait for the refresher (insertion ordered)."""
+    _matrices_wake: threading.Event = field(default_factory=threading.Event)
 
     @property
     def presenter_mode(self) -> bool:
@@ -84,6 +87,7 @@ class App:
         self.shared_robot = self.initial_robot
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
+        threading.Thread(target=self._matrix_loop, name="app-matrices", daemon=True).start()
         if self.presenter_mode:
             self._broadcaster = threading.Thread(target=self._broadcast_loop, name="app-presenter", daemon=True)
             self._broadcaster.start()
@@ -92,6 +96,7 @@ class App:
         """Stop the broadcaster, the worker pool and the viser server."""
         self._stop.set()
         self._wake.set()
+        self._matrices_wake.set()
         self.executor.shutdown(wait=False, cancel_futures=True)
         self.server.stop()
 
@@ -142,6 +147,38 @@ class App:
                 timer = threading.Timer(2.0, _release_memory)
                 timer.daemon = True
                 timer.start()
+
+    # ------------------------------------------------------------------ throttled matrices
+    def matrices_due(self, session: Session) -> None:
+        """A tab moved within MATRIX_INTERVAL_S of its last matrix render: render them later, once."""
+        with self.lock:
+            self._matrices_due[session] = None
+        self._matrices_wake.set()
+
+    def _matrix_loop(self) -> None:
+        """The refresher thread: renders each waiting tab's matrices MATRIX_INTERVAL_S after its last
+        render (one thread for the whole class instead of a timer thread per slider move)."""
+        while not self._stop.is_set():
+            self._matrices_wake.wait(1.0)
+            if self._stop.is_set() or _server_stopped(self.server):
+                return
+            self._matrices_wake.clear()
+            while True:
+                now = time.monotonic()
+                with self.lock:
+                    waiting = list(self._matrices_due)
+                    ready = [s for s in waiting if s.closed or now - s._last_matrix_time >= MATRIX_INTERVAL_S]
+                    for s in ready:
+                        del self._matrices_due[s]
+                    left = [s for s in waiting if s not in ready]
+                for s in ready:
+                    if not s.closed:
+                        s.refresh_matrices()
+                if not left:
+                    break
+                wait = min(s._last_matrix_time for s in left) + MATRIX_INTERVAL_S - time.monotonic()
+                if wait > 0 and self._stop.wait(wait):
+                    return
 
     # ------------------------------------------------------------------ presenter
     def try_presenter(self, session: Session, text: str) -> None:

@@ -45,7 +45,6 @@ Threading: viser runs callbacks on a thread pool; every state change takes ``ses
 
 from __future__ import annotations
 
-import functools
 import logging
 import math
 import random
@@ -62,7 +61,7 @@ import robots
 from robots.ik import solve_ik
 
 from . import mathview
-from .scene import RobotScene, build_robot_scene, frame_camera, quat_wxyz
+from .scene import RobotScene, build_robot_scene, frame_camera, quat_wxyz, set_node_pose
 
 if TYPE_CHECKING:  # pragma: no cover
     import viser
@@ -150,7 +149,6 @@ class Session:
     _last_readout: str = ""
     _matrix_cache: dict[str, str] = field(default_factory=dict)
     _last_matrix_time: float = 0.0
-    _matrix_timer: threading.Timer | None = None
     _pose_callbacks: list[Callable] = field(default_factory=list)
     _robot_callbacks: list[Callable] = field(default_factory=list)
     _futures: set[Future] = field(default_factory=set)
@@ -266,7 +264,7 @@ class Session:
                     for i, (key, wxyz, position) in enumerate(shared.frames, start=1):
                         if sent[i] != key:
                             sent[i] = key
-                            _set_frame_pose(sc.frames[i], wxyz, position)
+                            set_node_pose(sc.frames[i], wxyz, position)
                     self._syncing = True
                     try:
                         for s, value in zip(view.panels.sliders, shared.sliders):
@@ -391,8 +389,6 @@ class Session:
         self.closed = True
         for fut in list(self._futures):
             fut.cancel()
-        if self._matrix_timer is not None:
-            self._matrix_timer.cancel()
 
     def _if_open(self, fn: Callable[[], Any]) -> Callable[[], Any]:
         def run():
@@ -468,21 +464,18 @@ class Session:
         self.app.pose_changed(self, q)
 
     def _schedule_matrices(self) -> None:
-        now = time.monotonic()
-        if now - self._last_matrix_time >= MATRIX_INTERVAL_S:
+        """Render the numeric matrices now if the last render is MATRIX_INTERVAL_S old, else ask the
+        app's one refresher thread to render them when it is (no thread or timer per update)."""
+        if time.monotonic() - self._last_matrix_time >= MATRIX_INTERVAL_S:
             self._update_matrices(None)
-            return
-        if self._matrix_timer is None:
-            delay = MATRIX_INTERVAL_S - (now - self._last_matrix_time)
+        else:
+            self.app.matrices_due(self)
 
-            def later():
-                with self.lock:
-                    self._matrix_timer = None
-                    if not self.closed:
-                        self._guard(self._update_matrices)(None)
-            self._matrix_timer = threading.Timer(delay, later)
-            self._matrix_timer.daemon = True
-            self._matrix_timer.start()
+    def refresh_matrices(self) -> None:
+        """The refresher's call: render the matrices at the current pose (guarded; no-op once closed)."""
+        with self.lock:
+            if not self.closed and self.view is not None:
+                self._guard(self._update_matrices)(None)
 
     def _update_matrices(self, kin) -> None:
         """Numeric A_i, T_0^N and J at the current pose; a handle is re-sent only if its text changed."""
@@ -648,37 +641,6 @@ def format_readout(arm: robots.Robot, kin, readings) -> str:
     else:
         body = ""
     return f"<div style='font-size:0.9em;padding:2px 0'><div>{head}</div>{body}</div>"
-
-
-def _set_frame_pose(handle, wxyz: tuple[float, ...], position: tuple[float, ...]) -> None:
-    """``handle.wxyz = wxyz; handle.position = position`` without viser's per-setter cast and numpy
-    ``allclose`` (~30 us each, the bulk of a follower's update; the caller has already compared the
-    pose).  Queues the same two messages the setters would; on a viser without these internals it
-    falls back to the setters."""
-    impl = getattr(handle, "_impl", None)
-    queue = getattr(getattr(impl, "api", None), "_queue_scene_message", None)
-    messages = _viser_messages()
-    if queue is None or messages is None or getattr(impl, "removed", False) \
-            or getattr(getattr(impl, "wxyz", None), "shape", None) != (4,) \
-            or getattr(getattr(impl, "position", None), "shape", None) != (3,):
-        handle.wxyz = wxyz
-        handle.position = position
-        return
-    impl.wxyz[:] = wxyz
-    impl.position[:] = position
-    queue(messages.SetOrientationMessage(impl.name, wxyz))
-    queue(messages.SetPositionMessage(impl.name, position))
-
-
-@functools.lru_cache(maxsize=None)
-def _viser_messages():
-    """viser's message classes (None if this viser lays them out differently)."""
-    try:
-        from viser import _messages  # noqa: PLC0415
-    except ImportError:
-        return None
-    ok = hasattr(_messages, "SetOrientationMessage") and hasattr(_messages, "SetPositionMessage")
-    return _messages if ok else None
 
 
 def _matrix_texts(arm: robots.Robot, kin, row: int) -> dict[str, str]:

@@ -1,7 +1,9 @@
 """A bare viser server: the baseline for the latency benchmark and a stand-in app for harness checks.
 
-Each browser tab (client) gets its own joint sliders and one coordinate frame; moving a slider sets
-that frame's pose and a small HTML readout, nothing else.  That is viser's own round trip with the
+Each browser tab (client) gets its own joint sliders and two coordinate frames; moving a slider sets
+their poses and a small HTML readout, nothing else: ``/tool`` (turned about y by q5) and
+``/robots/ur5/frame1`` (turned about z by q1, named and turned like the app's DH frame 1, so the
+per-tab classroom scenario of ``wire_load`` reads q1 back from either server).  That is viser's own round trip with the
 least possible work in the callback, so ``benchmarks/bench_latency.py`` measures the app against it.
 
 Run it like the app (same flags, same printed lines) to exercise the browser harness without the app::
@@ -60,11 +62,14 @@ def start(*, host: str = "127.0.0.1", port: int = 0, presenter: bool = False) ->
         tab["q"] = list(q_deg)
         tab["frame"].position = (0.1 * math.radians(q_deg[0]), 0.1 * math.radians(q_deg[1]), 0.1 * math.radians(q_deg[2]))
         tab["frame"].wxyz = (math.cos(math.radians(q_deg[4]) / 2), 0.0, math.sin(math.radians(q_deg[4]) / 2), 0.0)
+        half = math.radians(q_deg[0]) / 2
+        tab["frame1"].wxyz = (math.cos(half), 0.0, 0.0, math.sin(half))
         tab["readout"].content = _readout(q_deg)
 
     @server.on_client_connect
     def _(client: viser.ClientHandle) -> None:
         frame = client.scene.add_frame("/tool", axes_length=0.1, axes_radius=0.005)
+        frame1 = client.scene.add_frame("/robots/ur5/frame1", axes_length=0.1, axes_radius=0.005)
         sliders = [
             client.gui.add_slider(f"{label} [deg]", min=-180.0, max=180.0, step=0.1, initial_value=HOME_DEG[i])
             for i, label in enumerate(JOINT_LABELS)
@@ -82,7 +87,7 @@ def start(*, host: str = "127.0.0.1", port: int = 0, presenter: bool = False) ->
         readout = client.gui.add_html(_readout([s.value for s in sliders]))
         token_box = client.gui.add_text("Presenter token", initial_value="") if presenter else None
         with lock:
-            tabs[client.client_id] = {"client": client, "sliders": sliders, "frame": frame, "readout": readout, "q": None}
+            tabs[client.client_id] = {"client": client, "sliders": sliders, "frame": frame, "frame1": frame1, "readout": readout, "q": None}
 
         def on_move(_event: viser.GuiEvent) -> None:
             with lock:
