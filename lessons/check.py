@@ -33,13 +33,13 @@ from __future__ import annotations
 
 import cmath
 import math
-import os
 import random
 import re
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 from robots.expr import FormulaError, parse
+from robots.workers import WorkerCancelled, WorkerFailed, WorkerPool, WorkerTimeout
 
 from .latex import looks_like_latex, normalise_unicode, to_plain
 
@@ -274,130 +274,18 @@ def _is_zero(d) -> bool:
     return False
 
 
-def _serve() -> None:  # pragma: no cover - runs in the worker process
-    """Worker loop: read pickled lists of expressions on stdin, answer which are zero."""
-    import pickle
-    import struct
-    import sys
-
-    try:
-        import resource
-
-        limit = 1 << 30
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-    except (ImportError, ValueError, OSError):
-        pass
-    inp, out = sys.stdin.buffer, sys.stdout.buffer
-    while True:
-        head = inp.read(8)
-        if len(head) < 8:
-            return
-        diffs = pickle.loads(inp.read(struct.unpack("<Q", head)[0]))  # from our own parent only
-        try:
-            result = [_is_zero(d) for d in diffs]
-        except BaseException:  # noqa: BLE001 - MemoryError and friends: "not proven"
-            result = None
-        data = pickle.dumps(result)
-        out.write(struct.pack("<Q", len(data)) + data)
-        out.flush()
+def _all_zero(diffs: list) -> list[bool]:
+    """Worker-side: whether each expression simplifies to 0 (runs in a ``robots.workers`` process)."""
+    return [_is_zero(d) for d in diffs]
 
 
-class _WorkerPool:
-    """A few long-lived ``python -c`` worker processes (sympy imported once each).
-
-    A worker that overruns its time limit is killed; the next request starts a fresh one.
-    Requests from several threads use different workers, so a slow simplification never
-    blocks another student's check.
-    """
-
-    MAX_WORKERS = 3
-
-    def __init__(self):
-        import threading
-
-        self._lock = threading.Lock()
-        self._idle: list = []
-        self._busy = 0
-
-    def _start(self):
-        import os
-        import subprocess
-        import sys
-        from pathlib import Path
-
-        root = str(Path(__file__).resolve().parent.parent)
-        env = dict(os.environ)
-        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-        return subprocess.Popen(
-            [sys.executable, "-c", "import lessons.check as c; c._serve()"],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env, cwd=root,
-        )
-
-    def run(self, diffs: list, timeout_s: float) -> list[bool] | None:
-        import pickle
-        import select
-        import struct
-        import time
-
-        with self._lock:
-            if self._idle:
-                proc = self._idle.pop()
-            elif self._busy < self.MAX_WORKERS:
-                proc = None
-            else:
-                return None
-            self._busy += 1
-        ok = False
-        try:
-            if proc is None or proc.poll() is not None:
-                proc = self._start()
-            data = pickle.dumps(diffs)
-            proc.stdin.write(struct.pack("<Q", len(data)) + data)
-            proc.stdin.flush()
-            deadline = time.monotonic() + timeout_s + 2.0  # + start-up of a fresh worker
-            buf = b""
-            fd = proc.stdout.fileno()
-            need = 8
-            while len(buf) < need:
-                left = deadline - time.monotonic()
-                if left <= 0 or not select.select([fd], [], [], left)[0]:
-                    return None
-                chunk = os.read(fd, 1 << 16)
-                if not chunk:
-                    return None
-                buf += chunk
-                if need == 8 and len(buf) >= 8:
-                    need = 8 + struct.unpack("<Q", buf[:8])[0]
-            result = pickle.loads(buf[8:need])
-            ok = True
-            return result if isinstance(result, list) else None
-        except (OSError, ValueError, EOFError, pickle.PickleError):
-            return None
-        finally:
-            with self._lock:
-                self._busy -= 1
-                if ok:
-                    self._idle.append(proc)
-            if not ok and proc is not None and proc.poll() is None:
-                proc.kill()
-                proc.wait()
-
-    def close(self) -> None:
-        with self._lock:
-            idle, self._idle = self._idle, []
-        for proc in idle:
-            proc.kill()
-            proc.wait()
-
-
-_POOL = _WorkerPool()
+_POOL = WorkerPool(max_workers=3, memory_mb=1024)
+"""Symbolic checks run here: a slow simplification never blocks another student's check."""
 
 
 def warm_up() -> None:
     """Start one symbolic worker now (in the background), so the first check does not wait for it."""
-    import threading
-
-    threading.Thread(target=lambda: _POOL.run([__import__("sympy").Symbol("x") - 1], 30.0), daemon=True).start()
+    _POOL.warm_up()
 
 
 def symbolic_zero(diffs: list, timeout_s: float) -> list[bool] | None:
@@ -407,7 +295,10 @@ def symbolic_zero(diffs: list, timeout_s: float) -> list[bool] | None:
     """
     if all(d == 0 for d in diffs):
         return [True] * len(diffs)
-    return _POOL.run(diffs, timeout_s)
+    try:
+        return _POOL.call(_all_zero, list(diffs), timeout_s=timeout_s)
+    except (WorkerTimeout, WorkerFailed, WorkerCancelled):
+        return None
 
 
 # --------------------------------------------------------------------------------------------

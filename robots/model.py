@@ -126,6 +126,15 @@ class Robot:
     path: Path | None = None
     """The file the robot was loaded from."""
 
+    def __reduce_ex__(self, protocol):
+        """A built-in robot pickles as its name (so a worker process gets its own cached
+        ``robots.load(name)``, and the caches keyed on it hit); any other robot by value."""
+        from .registry import load, names  # noqa: PLC0415 - registry imports this module
+
+        if self.name in names() and load(self.name) is self:
+            return load, (self.name,)
+        return super().__reduce_ex__(protocol)
+
     @property
     def n(self) -> int:
         """Number of joints (moving rows)."""
