@@ -29,6 +29,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 import robots
+from robots import workers
 
 __all__ = [
     "DerivationModel",
@@ -355,13 +356,13 @@ def _assemble(title, eom, steps, links, q_names, values, doc, params=None) -> De
         subs.update({s: values[s.name] for e in value_exprs for s in sp.sympify(e).free_symbols if s.name in values})
         args = list(eom.q) + list(eom.qd) + list(eom.qdd)
         exprs = [sp.sympify(e).xreplace(subs) for e in value_exprs]
-        step_fn = sp.lambdify(args, exprs, modules="numpy", cse=True)
+        step_fn = workers.lambdify(args, exprs, modules="numpy", cse=True)  # picklable: derived in a worker
         D = sp.Matrix(eom.D)
         Ddot = sp.zeros(*D.shape)
         for qi, qdi in zip(eom.q, eom.qd):
             Ddot += D.diff(qi) * qdi
         N = (Ddot - 2 * sp.Matrix(eom.C)).xreplace(subs)
-        skew_fn = sp.lambdify(args[: 2 * len(eom.q)], N, modules="numpy", cse=True)
+        skew_fn = workers.lambdify(args[: 2 * len(eom.q)], N, modules="numpy", cse=True)
     return DerivationModel(title, tuple(q_names), tuple(views), doc, eom, dict(values), missing,
                            step_fn, skew_fn, tuple(value_index))
 

@@ -27,6 +27,7 @@ import math
 import threading
 import time
 import traceback
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
@@ -70,29 +71,62 @@ DEFAULT_VALUES = "m1 = 1, l1 = 0.5, I1 = 0.02, I2 = 0.01, g = 9.81"
 _BOX = "font-size:0.88em;overflow-x:auto;max-width:100%;"
 
 
+# Worker jobs (module level: they run in ``robots.workers`` processes, see Session.run_in_worker).
 @lru_cache(maxsize=32)
 def _drive_model(key: str) -> dyn_model.DerivationModel:
     d = dyn_drives.by_key(key)
-    model = dyn_model.instructor_model(d.D, d.V, "q1, q2", d.values)
+    return dyn_model.instructor_model(d.D, d.V, "q1, q2", d.values)
+
+
+def _instructor_job(D: str, V: str, q: str, values: str) -> "dyn_model.DerivationModel | InputError":
+    try:
+        return dyn_model.instructor_model(D, V, q, values)
+    except InputError as exc:  # the instructor's typo: a message, not a traceback in the terminal
+        return exc
+
+
+_MODELS: "OrderedDict[tuple, dyn_model.DerivationModel | InputError]" = OrderedDict()
+"""Derivations received from the workers, shared by every tab: (kind, *arguments) -> model."""
+_MODELS_MAX = 64
+_MODELS_LOCK = threading.Lock()
+
+
+def _derived(session: "Session", key: tuple, *, progress_text: str | None = None):
+    """The derivation for ``key`` = ("robot", arm) | ("drive", drive key) | ("instructor", D, V, q, values):
+    from the shared cache, else computed in a worker (blocking: call from a background job)."""
+    with _MODELS_LOCK:
+        if key in _MODELS:
+            _MODELS.move_to_end(key)
+            return _MODELS[key]
+    kind, *args = key
+    fn = {"robot": dyn_model.robot_model, "drive": _drive_model, "instructor": _instructor_job}[kind]
+    model = session.call_worker(fn, *args, timeout_s=DERIVE_TIMEOUT_S, progress_text=progress_text)
+    with _MODELS_LOCK:
+        _MODELS[key] = model
+        while len(_MODELS) > _MODELS_MAX:
+            _MODELS.popitem(last=False)
     return model
 
 
-@lru_cache(maxsize=64)
-def _instructor_model(D: str, V: str, q: str, values: str) -> dyn_model.DerivationModel:
-    return dyn_model.instructor_model(D, V, q, values)
+_SIM_MODELS: dict[tuple, dyn_sim.SimModel] = {}
 
 
-@lru_cache(maxsize=8)
-def _sim_model(source: str, arm) -> dyn_sim.SimModel:
-    """The simulation model for a source: lambdified from its derivation, or numeric (UR5)."""
-    if source == ROBOT:
-        if dyn_model.supports_symbolic(arm):
-            m = dyn_model.robot_model(arm)
-            return dyn_sim.model_from_derivation(m.eom, m.values, arm.title)
-        return dyn_sim.model_from_robot(arm)
-    drive = DRIVE_OF_SOURCE[source]
-    m = _drive_model(drive.key)
-    return dyn_sim.model_from_derivation(m.eom, m.values, drive.title)
+def _sim_model(session: "Session", source: str, arm) -> dyn_sim.SimModel:
+    """The simulation model for a source: lambdified (here, once) from its derivation, or numeric (UR5)."""
+    key = (source, arm)
+    if key not in _SIM_MODELS:
+        if source == ROBOT and not dyn_model.supports_symbolic(arm):
+            model = dyn_sim.model_from_robot(arm)
+        else:
+            drive = DRIVE_OF_SOURCE.get(source)
+            m = _derived(session, ("robot", arm) if source == ROBOT else ("drive", drive.key))
+            if isinstance(m, Exception):
+                raise m
+            model = dyn_sim.model_from_derivation(m.eom, m.values, arm.title if source == ROBOT else drive.title)
+        if len(_SIM_MODELS) >= 8:
+            _SIM_MODELS.pop(next(iter(_SIM_MODELS)))
+        _SIM_MODELS[key] = model
+    return _SIM_MODELS[key]
 
 
 @dataclass(eq=False)
@@ -161,21 +195,17 @@ class DynamicsView:
                 self.show_numeric_only()
             return
         if source == INSTRUCTOR:
-            texts = (self.w["in_D"].value, self.w["in_V"].value, self.w["in_q"].value, self.w["in_values"].value)
-
-            def job():
-                try:
-                    return _instructor_model(*texts)
-                except InputError as exc:  # the instructor's typo: a message, not a traceback in the terminal
-                    return exc
+            key = ("instructor", self.w["in_D"].value, self.w["in_V"].value, self.w["in_q"].value,
+                   self.w["in_values"].value)
             what = "the instructor's D(q), V(q)"
         elif source in DRIVE_OF_SOURCE:
-            key = DRIVE_OF_SOURCE[source].key
-            job = lambda: _drive_model(key)  # noqa: E731
+            key = ("drive", DRIVE_OF_SOURCE[source].key)
             what = DRIVE_OF_SOURCE[source].title
         else:
-            job = lambda: dyn_model.robot_model(arm)  # noqa: E731
+            key = ("robot", arm)
             what = arm.title
+        progress = f"Deriving the dynamics of {what}…"
+        job = lambda: _derived(self.session, key, progress_text=progress)  # noqa: E731
         self.pending = source
         self.w["derive"].disabled = True
         self.message(f"Deriving {what} in the background (Euler-Lagrange, Spong's order)…")
@@ -198,11 +228,12 @@ class DynamicsView:
             with self.session.lock:
                 self.pending = ""
                 self.w["derive"].disabled = False
-                text = str(exc) if isinstance(exc, (InputError, TimeoutError)) else f"{type(exc).__name__}: {exc}"
+                name = getattr(exc, "remote_type", "") or type(exc).__name__  # remote: raised in the worker
+                text = str(exc) if isinstance(exc, (InputError, TimeoutError)) else f"{name}: {exc}"
                 self.message(f"Could not derive {what}: {text}", error=True)
 
-        self.session.run_in_background(job, on_done=done, on_error=failed, timeout_s=DERIVE_TIMEOUT_S,
-                                       progress_text=f"Deriving the dynamics of {what}…")
+        self.session.run_in_background(job, on_done=done, on_error=failed, timeout_s=DERIVE_TIMEOUT_S + 15.0,
+                                       progress_text=progress)
 
     def show_model(self, model: dyn_model.DerivationModel, source: str) -> None:
         self.model = model
@@ -412,8 +443,8 @@ class DynamicsView:
             with self.session.lock:
                 self.w["sim_status"].content = _small(f"Could not prepare the simulation: {exc}", error=True)
 
-        self.session.run_in_background(lambda: _sim_model(source, arm), on_done=done, on_error=failed,
-                                       timeout_s=DERIVE_TIMEOUT_S)
+        self.session.run_in_background(lambda: _sim_model(self.session, source, arm), on_done=done,
+                                       on_error=failed, timeout_s=DERIVE_TIMEOUT_S + 15.0)
 
     def _start_sim(self, model: dyn_sim.SimModel, source: str) -> None:
         if source == ROBOT:
@@ -570,6 +601,16 @@ def _robot_line(arm) -> str:
     else:
         what = "numbers at the pose (the symbolic derivation takes minutes)"
     return f"<div style='font-size:0.85em'><b>{html.escape(arm.title)}</b> — {html.escape(what)}.</div>"
+
+
+_DRIVES_HTML: list[str] = []
+
+
+def _drives_html_cached(session: "Session") -> str:
+    """``_drives_html()``, computed once per server in a worker (sympy), then shared by every tab."""
+    if not _DRIVES_HTML:
+        _DRIVES_HTML[:] = [session.call_worker(_drives_html, timeout_s=DERIVE_TIMEOUT_S)]
+    return _DRIVES_HTML[0]
 
 
 def _drives_html() -> str:
@@ -751,6 +792,7 @@ def build(session: "Session") -> DynamicsView:
     with lock:
         view.on_robot()
     # The drive panel's MathML is prepared in the background (sympy), so the tab opens at once.
-    session.run_in_background(_drives_html, on_done=lambda text: setattr(w["drives_html"], "content", text),
+    session.run_in_background(lambda: _drives_html_cached(session),
+                              on_done=lambda text: setattr(w["drives_html"], "content", text),
                               on_error=lambda exc: log.error("drive panel: %s", exc))
     return view

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 import robots
-from lessons import BrokenLesson, Lesson, ProgressStore, load_lessons, load_library
+from lessons import Lesson, ProgressStore, load_lessons, load_library
 from lessons.exercises import check_exercise, check_pose, ghost_robot, implied_robot
 from lessons.model import Exercise, Step
 from lessons.render import to_html

@@ -222,8 +222,8 @@ def build_robot_panels(session: "Session", view: "RobotView") -> RobotPanels:
             symbolic_A.content = mathview.wrap("Symbolic", f"<i>failed: {html.escape(str(exc))}</i>")
             session.status(f"Symbolic derivation failed: {exc}")
 
-        session.run_in_background(lambda: mathview.symbolic_frames_html(arm), on_done=done, on_error=failed,
-                                  timeout_s=SYMBOLIC_TIMEOUT_S, progress_text=f"deriving A_i, T, J of {arm.name}…")
+        session.run_in_worker(mathview.symbolic_frames_html, arm, on_done=done, on_error=failed,
+                              timeout_s=SYMBOLIC_TIMEOUT_S, progress_text=f"Deriving A_i, T, J of {arm.name}…")
     sym_button.on_click(g(derive))
 
     def derive_det(_e) -> None:
@@ -239,8 +239,8 @@ def build_robot_panels(session: "Session", view: "RobotView") -> RobotPanels:
             symbolic_det.content = mathview.wrap("det J", f"<i>failed: {html.escape(str(exc))}</i>")
             session.status(f"det J derivation failed: {exc}")
 
-        session.run_in_background(lambda: mathview.symbolic_det_html(arm), on_done=done, on_error=failed,
-                                  timeout_s=SYMBOLIC_TIMEOUT_S, progress_text=f"deriving det J of {arm.name}…")
+        session.run_in_worker(mathview.symbolic_det_html, arm, on_done=done, on_error=failed,
+                              timeout_s=SYMBOLIC_TIMEOUT_S, progress_text=f"Deriving det J of {arm.name}…")
     det_button.on_click(g(derive_det))
 
     def table_done(body: str) -> None:

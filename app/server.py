@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 import robots
+from robots.workers import WorkerPool
 
 from .session import MATRIX_INTERVAL_S, Session, SharedPose
 
@@ -58,6 +59,8 @@ class App:
     """The presenter token (None: presenter mode off)."""
     executor: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(max_workers=2,
                                                                                     thread_name_prefix="app-bg"))
+    workers: WorkerPool = field(default_factory=lambda: WorkerPool(max_workers=2, memory_mb=2048))
+    """Worker processes for symbolic derivations (``Session.run_in_worker``); started on first use."""
     sessions: dict[int, Session] = field(default_factory=dict)
     presenter: Session | None = None
     shared_robot: "str | robots.Robot" = ""
@@ -98,6 +101,7 @@ class App:
         self._wake.set()
         self._matrices_wake.set()
         self.executor.shutdown(wait=False, cancel_futures=True)
+        self.workers.close()
         self.server.stop()
 
     # ------------------------------------------------------------------ sessions
@@ -105,6 +109,8 @@ class App:
         from . import panels  # noqa: PLC0415
 
         session = Session(self, client)
+        if not self.sessions:
+            self.workers.warm_up()  # the first symbolic derivation should not wait for sympy's import
         t0 = time.perf_counter()
         try:
             with session.lock:

@@ -26,6 +26,16 @@ Session API (for ``app/lesson_view.py`` and ``app/dynamics_view.py``, which defi
     Run ``fn()`` on the app's thread pool; ``on_done(result)`` is called with the result (in the
     worker thread, guarded: exceptions go to the status line and the terminal).  A tab that has
     disconnected receives nothing.  Returns a ``concurrent.futures.Future``.
+``session.run_in_worker(fn, *args, on_done, timeout_s=60.0, progress_text=None, on_error=None)``
+    The same for symbolic work: ``fn(*args)`` runs in one of the app's worker processes
+    (:mod:`robots.workers`; ``fn`` module-level, arguments and result picklable), so sympy never
+    holds this process's GIL while other tabs move their arms.  At the time limit, or when the tab
+    disconnects, the worker is killed (nothing keeps running); ``on_error`` then gets a
+    ``TimeoutError``.  ``progress_text`` shows in the status line with the seconds elapsed.
+``session.call_worker(fn, *args, timeout_s, progress_text=None)``
+    Blocking form, for a ``run_in_background`` job that mixes worker results with cheap local work.
+    An exception raised by ``fn`` comes back as ``robots.workers.WorkerFailed`` unless its class
+    name is one of ``dyn_model.InputError``/``ValueError`` (re-raised as that class, message kept).
 ``session.guard(fn)``
     Wrap your own viser callbacks with it: an exception goes to the status line and the terminal
     log (with its traceback), never to the browser.
@@ -45,6 +55,7 @@ Threading: viser runs callbacks on a thread pool; every state change takes ``ses
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import random
@@ -359,8 +370,14 @@ class Session:
                 return
             exc = fut.exception()
             if exc is not None:
-                log.error("background task failed:\n%s", "".join(traceback.format_exception(exc)))
-                finish(lambda: fail(exc, "Failed"))
+                if self.closed:  # the tab left (its worker was stopped): nobody to tell, nothing wrong
+                    log.debug("background task of a closed tab ended: %r", exc)
+                elif isinstance(exc, TimeoutError):
+                    log.warning("background task stopped: %s", exc)
+                    finish(lambda: fail(exc, "Timed out"))
+                else:
+                    log.error("background task failed:\n%s", "".join(traceback.format_exception(exc)))
+                    finish(lambda: fail(exc, "Failed"))
             else:
                 result = fut.result()
                 finish(lambda: (on_done(result), self.status("Ready.") if progress_text else None))
@@ -373,6 +390,40 @@ class Session:
         timer.start()
         fut.add_done_callback(done)
         return fut
+
+    def call_worker(self, fn: Callable, *args: Any, timeout_s: float, progress_text: str | None = None) -> Any:
+        """See the module docstring (blocking; call it from a background job, never a callback)."""
+        from robots.workers import WorkerFailed, WorkerTimeout  # noqa: PLC0415
+
+        t0 = time.monotonic()
+        shown = [0]
+
+        def cancelled() -> bool:
+            if progress_text and not self.closed:
+                elapsed = int(time.monotonic() - t0)
+                if elapsed > shown[0]:
+                    shown[0] = elapsed
+                    self.status(f"{progress_text} {elapsed} s (limit {timeout_s:g} s)")
+            return self.closed
+
+        try:
+            return self.app.workers.call(fn, *args, timeout_s=timeout_s, cancelled=cancelled)
+        except WorkerTimeout:
+            raise TimeoutError(f"stopped after the time limit of {timeout_s:g} s") from None
+        except WorkerFailed as exc:
+            for cls in _USER_ERRORS():
+                if exc.remote_type == cls.__name__:
+                    raise cls(str(exc)) from None
+            raise
+
+    def run_in_worker(self, fn: Callable, *args: Any, on_done: Callable[[Any], None], timeout_s: float = 60.0,
+                      progress_text: str | None = None,
+                      on_error: Callable[[BaseException], None] | None = None) -> Future:
+        """See the module docstring."""
+        return self.run_in_background(
+            lambda: self.call_worker(fn, *args, timeout_s=timeout_s, progress_text=progress_text),
+            on_done=on_done, on_error=on_error, progress_text=progress_text,
+            timeout_s=timeout_s + 15.0)  # the worker's own limit comes first; this only guards the wait
 
     # ------------------------------------------------------------------ internals
     def _drop_view(self, name: str) -> None:
@@ -685,6 +736,14 @@ def singular_highlight(arm: robots.Robot, kind: str) -> tuple[list[int], list[in
     if kind == "shoulder":
         return joints, [0]
     return joints, [j - 1 for j in joints]
+
+
+@functools.lru_cache(maxsize=None)
+def _USER_ERRORS() -> tuple[type[Exception], ...]:
+    """Exception classes that come back from a worker as themselves (their message is for the user)."""
+    from .dyn_model import InputError  # noqa: PLC0415
+
+    return (InputError, ValueError)
 
 
 def _status_html(text: str) -> str:

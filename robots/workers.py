@@ -33,7 +33,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-__all__ = ["WorkerCancelled", "WorkerFailed", "WorkerPool", "WorkerTimeout"]
+__all__ = ["PortableFunction", "WorkerCancelled", "WorkerFailed", "WorkerPool", "WorkerTimeout", "lambdify"]
 
 _ROOT = str(Path(__file__).resolve().parent.parent)
 _HEADER = struct.Struct("<Q")
@@ -75,6 +75,7 @@ class WorkerPool:
         self.nice = nice
         self._cond = threading.Condition()
         self._idle: list[subprocess.Popen] = []
+        self._running: set[subprocess.Popen] = set()
         self._busy = 0
         self._closed = False
 
@@ -98,6 +99,8 @@ class WorkerPool:
         try:
             if proc is None or proc.poll() is not None:
                 proc = self._start()
+            with self._cond:
+                self._running.add(proc)
             proc.stdin.write(_HEADER.pack(len(payload)) + payload)
             proc.stdin.flush()
             status, value = pickle.loads(self._read_reply(proc, deadline, cancelled))
@@ -110,6 +113,12 @@ class WorkerPool:
             return value
         remote_type, message, remote_tb = value
         raise WorkerFailed(message, remote_type, remote_tb)
+
+    def pids(self) -> list[int]:
+        """Process ids of the live workers, idle or running a call (for tests and diagnostics)."""
+        with self._cond:
+            procs = list(self._idle) + list(self._running)
+        return sorted(p.pid for p in procs if p.poll() is None)
 
     def warm_up(self) -> None:
         """Start one worker now, in the background, so the first call does not wait for its imports."""
@@ -154,6 +163,7 @@ class WorkerPool:
         if kill is not None:
             _kill(kill)
         with self._cond:
+            self._running.discard(proc if proc is not None else kill)
             self._busy -= 1
             if proc is not None and not self._closed:
                 self._idle.append(proc)
@@ -188,6 +198,48 @@ class WorkerPool:
             if need == _HEADER.size and len(buf) >= _HEADER.size:
                 need += _HEADER.unpack(buf[:_HEADER.size])[0]
         return buf[_HEADER.size:need]
+
+
+class PortableFunction:
+    """A ``sympy.lambdify`` function that pickles as its generated source and the globals that
+    source uses (numpy / math functions, pickled by name), so a worker can derive and lambdify and
+    the server calls the result without sympy.  Call it like the lambdified function."""
+
+    def __init__(self, fn: Callable):
+        import inspect  # noqa: PLC0415
+
+        self._fn = fn
+        self.source = inspect.getsource(fn)
+        names = set(fn.__code__.co_names)
+        self.globals = {k: v for k, v in fn.__globals__.items() if k in names}
+
+    def __call__(self, *args):
+        return self._fn(*args)
+
+    def __getstate__(self) -> dict:
+        return {"source": self.source, "globals": self.globals}
+
+    def __setstate__(self, state: dict) -> None:
+        self.source, self.globals = state["source"], state["globals"]
+        namespace = dict(self.globals)
+        code = compile(self.source, "<lambdified>", "exec")
+        exec(code, namespace)  # noqa: S102 - our own worker's lambdify output, never user text
+        name = self.source.split("(", 1)[0].removeprefix("def ").strip()
+        self._fn = namespace[name]
+
+
+def lambdify(args, expr, **kwargs) -> PortableFunction:
+    """``sympy.lambdify(args, expr, **kwargs)`` as a :class:`PortableFunction`.
+
+    >>> import pickle, sympy
+    >>> x = sympy.Symbol("x")
+    >>> f = pickle.loads(pickle.dumps(lambdify([x], sympy.sin(x) + 1, modules="numpy")))
+    >>> float(f(0.0))
+    1.0
+    """
+    import sympy  # noqa: PLC0415
+
+    return PortableFunction(sympy.lambdify(args, expr, **kwargs))
 
 
 def _kill(proc: subprocess.Popen) -> None:

@@ -128,8 +128,7 @@ def live_app():
     try:
         yield app, f"http://127.0.0.1:{app.server.get_port()}"
     finally:
-        app.executor.shutdown(wait=False, cancel_futures=True)
-        app.server.stop()
+        app.shutdown()
 
 
 async def _wait_session(app, count: int, timeout: float = 20.0):
@@ -216,3 +215,90 @@ def test_tab_that_leaves_mid_job_receives_nothing_afterwards(live_app):
     ran = []
     session.run_in_background(lambda: ran.append(1), on_done=calls.append, timeout_s=5.0).result(timeout=5.0)
     assert ran == [] and calls == []
+
+
+# ---------------------------------------------------------------------- symbolic work in worker processes
+def _gone(pid: int, timeout: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                if f.read().split(")")[-1].split()[0] == "Z":
+                    return True
+        except FileNotFoundError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+async def _workers_idle(app, timeout: float = 60.0) -> None:
+    """Wait until the tab's own start-up work in the workers (the drive panel's MathML) is done."""
+    deadline = time.monotonic() + timeout
+    while app.workers._running and time.monotonic() < deadline:
+        await asyncio.sleep(0.05)
+    assert not app.workers._running, "start-up work still running in the workers"
+
+
+def test_tab_that_leaves_mid_derivation_stops_its_worker_process(live_app):
+    """A derivation runs in a worker process; when its tab disconnects the process is killed, so
+    nothing keeps burning a core for a student who left."""
+    from tests.support import worker_jobs
+
+    app, url = live_app
+    calls, errors = [], []
+
+    async def scenario():
+        async with wire_load.TimedClient.connect(url) as tab:
+            await wire_load.wait_sliders(tab, 2)
+            (session,) = await _wait_session(app, 1)
+            await _workers_idle(app)
+            session.run_in_worker(worker_jobs.spin_forever, on_done=calls.append, on_error=errors.append,
+                                  timeout_s=120.0, progress_text="Deriving…")
+            deadline = time.monotonic() + 30.0
+            while not app.workers._running and time.monotonic() < deadline:
+                await asyncio.sleep(0.05)
+            (worker,) = [p.pid for p in app.workers._running]
+            await asyncio.sleep(0.5)
+        return session, worker
+
+    session, worker = asyncio.run(scenario())
+    assert session.closed
+    assert _gone(worker), "the worker of a departed tab is still running"
+    time.sleep(0.3)
+    assert calls == [] and errors == []  # the closed tab is handed nothing, not even the error
+
+
+def test_derivation_over_its_time_limit_is_stopped_says_so_and_other_tabs_keep_flowing(live_app):
+    from tests.support import worker_jobs
+
+    app, url = live_app
+    errors = []
+
+    async def scenario():
+        async with wire_load.TimedClient.connect(url) as slow_tab, wire_load.TimedClient.connect(url) as other:
+            await wire_load.wait_sliders(slow_tab, 2)
+            await wire_load.wait_sliders(other, 2)
+            sessions = await _wait_session(app, 2)
+            slow = next(s for s in sessions if s.client.client_id != _client_id_of(app, other, sessions))
+            await _workers_idle(app)
+            slow.run_in_worker(worker_jobs.spin_forever, on_done=lambda _r: None,
+                               on_error=lambda exc: (errors.append(exc), slow.status(f"Timed out: {exc}")),
+                               timeout_s=2.0, progress_text="Deriving det J…")
+            deadline = time.monotonic() + 30.0
+            while not app.workers._running and time.monotonic() < deadline:
+                await asyncio.sleep(0.05)
+            worker = next(iter(app.workers._running)).pid
+            # While the worker spins, the other tab moves its arm: every move comes back.
+            result = await wire_load.per_tab_classroom(url, clients=[other], rate_hz=20.0, updates=10,
+                                                       node="/robots/planar2r/frame1", settle_s=10.0)
+            status_uuid = slow.shared.status._impl.uuid
+            await slow_tab.wait_until(lambda c: "Timed out" in str(c.gui[status_uuid]["props"].get("content", "")),
+                                      timeout=30.0)
+            return worker, result, str(slow_tab.gui[status_uuid]["props"]["content"])
+
+    worker, result, text = asyncio.run(scenario())
+    assert not result.not_final and not result.out_of_order, result.summary()
+    assert result.delivered > 0, result.summary()
+    assert len(errors) == 1 and isinstance(errors[0], TimeoutError), errors
+    assert "time limit of 2 s" in text, text
+    assert _gone(worker), "a timed-out derivation's worker must be stopped"
