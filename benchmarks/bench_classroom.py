@@ -5,10 +5,11 @@ each value at every follower (one clock: this process).  The baseline is viser's
 round trip measured in the same run: ``tests.support.bare_viser --presenter`` (same slider labels,
 same token field, one frame per tab, nothing else in the callback).  Goal: p95 < 100 ms.
 
-Per-tab mode (the default): 60 tabs each move their own q1 at 10 Hz while tab 0 starts the
-symbolic det J derivation; a move is timed until the tab receives its new DH frame 1 pose.  The
-baseline is the same class without the derivation, so the ratio is what the heavy work costs the
-other tabs (1.0: nothing).
+Per-tab mode (the default): 60 tabs each move their own q1 at 10 Hz; a move is timed until the
+tab receives its new DH frame 1 pose.  Quiet, against bare viser's per-tab round trip (same
+class, same harness); then while tab 0 derives the UR5's symbolic A_i, T, J and tab 1 its det J
+(worker processes), against the same app class without the derivations, so that ratio is what the
+heavy work costs the other tabs (1.0: nothing).
 
 Also: time to connect the class, and server memory per tab (``/proc/<pid>/status``).
 Set ``DH_BENCH_CLIENTS`` for a smaller class (default 60).
@@ -54,19 +55,33 @@ def _presenter_run(module: str) -> dict:
         return asyncio.run(scenario(app))
 
 
-def _per_tab_run(heavy: bool) -> dict:
+HEAVY = ("Derive symbolic A_i, T, J", "Derive det J (symbolic)")
+
+
+def _per_tab_run(heavy: bool, module: str | None = None) -> dict:
     from tests.support import wire_load  # noqa: PLC0415
     from tests.support.app_process import running_app  # noqa: PLC0415
+
+    def deriving(c) -> bool:
+        return any("deriving" in str(g.get("props", {}).get("content", "")) for g in c.gui.values())
 
     async def scenario(app):
         async with contextlib.AsyncExitStack() as stack:
             clients = await wire_load.connect_many(stack, app.url, CLIENTS)
-            return await wire_load.per_tab_classroom(app.url, clients=clients, rate_hz=10.0, updates=30,
-                                                     heavy_button="Derive det J (symbolic)" if heavy else None,
-                                                     settle_s=60.0)
+            t0 = time.perf_counter()
+            result = await wire_load.per_tab_classroom(app.url, clients=clients, rate_hz=10.0, updates=30,
+                                                       heavy_button=HEAVY if heavy else None, settle_s=60.0)
+            moved_s = time.perf_counter() - t0
+            heavy_s = None
+            if heavy:  # how long the derivations ran (they must overlap the whole measurement)
+                for c in clients[:len(HEAVY)]:
+                    await c.wait_until(lambda c: not deriving(c), timeout=300.0)
+                heavy_s = time.perf_counter() - t0
+            return result, moved_s, heavy_s
 
-    with running_app(timeout=120.0) as app:
-        return {"result": asyncio.run(scenario(app))}
+    with running_app(timeout=120.0, module=module) as app:
+        result, moved_s, heavy_s = asyncio.run(scenario(app))
+        return {"result": result, "moved_s": moved_s, "heavy_s": heavy_s}
 
 
 def run() -> list[dict]:
@@ -91,15 +106,26 @@ def run() -> list[dict]:
                  "baseline": round(bare["per_tab_mb"], 2),
                  "ratio": round(app["per_tab_mb"] / bare["per_tab_mb"], 1) if bare["per_tab_mb"] > 0 else None,
                  "note": "RSS growth / tabs; baseline: bare viser"})
+    bare_tabs = _per_tab_run(heavy=False, module="tests.support.bare_viser")["result"]
     quiet = _per_tab_run(heavy=False)["result"]
-    per_tab = _per_tab_run(heavy=True)["result"]
+    heavy = _per_tab_run(heavy=True)
+    per_tab = heavy["result"]
     for q in (50, 95):
-        rows.append({"name": f"per-tab, {CLIENTS} tabs at 10 Hz + one det J derivation: lag p{q}",
+        rows.append({"name": f"per-tab, {CLIENTS} tabs at 10 Hz: lag p{q}",
+                     "value": round(quiet.p(q) * 1e3, 1), "unit": "ms", "baseline": round(bare_tabs.p(q) * 1e3, 1),
+                     "ratio": round(quiet.p(q) / bare_tabs.p(q), 2),
+                     "note": "send -> the tab's own new frame-1 pose (UR5, all overlays); baseline: bare viser, "
+                             "two frames and a readout per tab, same run"
+                             + (f"; seen individually {100 * quiet.delivered_fraction:.0f} % "
+                                f"(bare {100 * bare_tabs.delivered_fraction:.0f} %)" if q == 95 else "")})
+    for q in (50, 95):
+        rows.append({"name": f"per-tab, {CLIENTS} tabs at 10 Hz + symbolic A_i/T/J and det J derivations: lag p{q}",
                      "value": round(per_tab.p(q) * 1e3, 1), "unit": "ms", "baseline": round(quiet.p(q) * 1e3, 1),
                      "ratio": round(per_tab.p(q) / quiet.p(q), 2),
-                     "note": "send -> the tab's own new frame-1 pose; baseline: the same class without the derivation"
+                     "note": "send -> the tab's own new frame-1 pose; baseline: the same class without the derivations"
                              + (f"; worst tab p95 {max(per_tab.per_client_p95_s) * 1e3:.0f} ms, seen individually "
-                                f"{100 * per_tab.delivered_fraction:.0f} %" if q == 95 else "")})
+                                f"{100 * per_tab.delivered_fraction:.0f} %; the derivations ran {heavy['heavy_s']:.1f} s "
+                                f"(in worker processes), the moves {heavy['moved_s']:.1f} s" if q == 95 else "")})
     return rows
 
 

@@ -68,7 +68,7 @@ class WorkerPool:
     """
 
     def __init__(self, max_workers: int = 2, *, memory_mb: int = 2048, preload: tuple[str, ...] = ("sympy",),
-                 nice: int = 5):
+                 nice: int = 19):
         self.max_workers = max_workers
         self.memory_mb = memory_mb
         self.preload = preload

@@ -261,10 +261,11 @@ async def presenter_classroom(url: str, token: str, *, followers: int = 60, rate
 
 async def per_tab_classroom(url: str, *, tabs: int = 60, rate_hz: float = 10.0, updates: int = 30,
                             joint: str = "q1 ", node: str = "/robots/ur5/frame1", settle_s: float = 20.0,
-                            heavy_button: str | None = None,
+                            heavy_button: str | tuple[str, ...] | None = None,
                             clients: list[TimedClient] | None = None) -> ClassroomResult:
     """Every tab moves its own ``joint`` (q1) at ``rate_hz``.  With ``heavy_button`` (a button label,
-    e.g. ``"Derive det J (symbolic)"``) tab 0 presses it first and then moves its arm like the rest.
+    e.g. ``"Derive det J (symbolic)"``, or several) tab k presses label k first and then moves its
+    arm like the rest.
 
     viser does not echo a tab's own slider change back to it, so a move counts as delivered when
     the server sends that tab the new pose of ``node`` (DH frame 1): its x axis is
@@ -275,8 +276,9 @@ async def per_tab_classroom(url: str, *, tabs: int = 60, rate_hz: float = 10.0, 
             clients = await connect_many(stack, url, tabs)
         for c in clients:
             c.watch_q1[node] = []
-        if heavy_button is not None:
-            await clients[0].click(clients[0].uuid_of(heavy_button, "GuiButtonMessage"))
+        labels = (heavy_button,) if isinstance(heavy_button, str) else tuple(heavy_button or ())
+        for c, label in zip(clients, labels):
+            await c.click(c.uuid_of(label, "GuiButtonMessage"))
         per_tab = await asyncio.gather(*(_own_arm(c, joint, node, rate_hz, updates, settle_s, offset=i)
                                          for i, c in enumerate(clients)))
         merged = ClassroomResult(sent=[], missing={}, lags_s=[])
