@@ -170,7 +170,8 @@ class LessonView:
             self.ghost_table = self.library.tables.get(step.ghost) if step.ghost else None
         self.redraw_ghosts()
         h["start"].visible = not self.applied
-        h["text"].content = _box(f"<h3 style='margin:4px 0'>{html.escape(step.title)}</h3>" + _safe_html(step.text))
+        h["text"].content = _box(f"<h3 style='margin:4px 0'>{html.escape(step.title)}</h3>" + _safe_html(step.text)
+                                 + look_at_html(step.panels))
         h["prev"].disabled = self.step_index == 0
         h["next"].disabled = self.step_index == len(lesson.steps) - 1
         self._show_exercise(self.exercise)
@@ -328,6 +329,34 @@ def _inline(text: str) -> str:
     """Markdown + math for one line (no surrounding paragraph)."""
     out = _safe_html(text).strip()
     return out[3:-4] if out.startswith("<p>") and out.endswith("</p>") else out
+
+
+PANEL_PLACES = {
+    "sliders": ("Joints", "the joint sliders"),
+    "dh_table": ("Matrices", "the DH table"),
+    "matrices": ("Matrices", "A_i and T"),
+    "frames": ("View", "the frame overlays"),
+    "jacobian": ("Jacobian", "J"),
+    "det": ("Singularity", "det J"),
+    "singularities": ("Singularity", "the vanishing factors"),
+    "dynamics": ("Dynamics", "D(q), C, g"),
+    "derivation": ("Dynamics", "the derivation steps"),
+    "exercise": ("Lessons", "the exercise below"),
+}
+"""A lesson step's ``panels`` name -> (the tab or folder where it is, what to look at there).  viser
+cannot switch a tab from the server, so the step says where to look."""
+
+
+def look_at_html(panels) -> str:
+    """One line naming where a step's panels are, e.g. "Look at: Matrices (the DH table, A_i and T)"."""
+    places: dict[str, list[str]] = {}
+    for name in panels:
+        where, what = PANEL_PLACES[name]
+        places.setdefault(where, []).append(what)
+    if not places:
+        return ""
+    parts = [f"<b>{html.escape(where)}</b> ({html.escape(', '.join(whats))})" for where, whats in places.items()]
+    return f"<div style='font-size:0.85em;color:#555;margin-top:6px'>Look at: {' · '.join(parts)}</div>"
 
 
 def _box(body: str) -> str:

@@ -408,3 +408,15 @@ def test_ik_drag_over_the_wire_reaches_the_target_and_moves_the_sliders():
             assert np.allclose(s.q, q_goal, atol=1e-4)  # from home (30, 60) deg: the same elbow branch
             _run(loop, c.wait_until(timeout=40, condition=lambda cl: abs(
                 cl.value_of(cl.slider_uuid("q2 (elbow) [deg]")) - math.degrees(1.1)) < 1e-2))
+
+
+def test_every_lesson_panel_name_says_where_to_look():
+    from app.lesson_view import PANEL_PLACES, look_at_html
+    from lessons.model import PANELS
+
+    assert set(PANEL_PLACES) == set(PANELS)
+    tabs = {"Joints", "Singularity", "Jacobian", "Matrices", "View", "Lessons", "Dynamics"}
+    assert {where for where, _ in PANEL_PLACES.values()} <= tabs
+    line = look_at_html(("dh_table", "matrices", "jacobian"))
+    assert "<b>Matrices</b> (the DH table, A_i and T)" in line and "<b>Jacobian</b>" in line
+    assert look_at_html(()) == ""

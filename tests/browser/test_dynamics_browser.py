@@ -12,7 +12,7 @@ import pytest
 import robots
 from app import dyn_model
 from tests.support import app_process
-from tests.support.browser import TIMEOUT_MS, TRACEBACK, open_app, page_text
+from tests.support.browser import TIMEOUT_MS, TRACEBACK, open_app, open_tab, page_text
 
 pytestmark = pytest.mark.browser
 
@@ -41,7 +41,7 @@ def test_derive_planar2r_and_see_a_christoffel_symbol_as_mathml(planar_app, new_
     target = next(s for s in model.steps if s.kind == "christoffel" and s.links)   # c_121 = c_211
     page = new_page()
     open_app(page, planar_app.url, sliders=PLANAR.n)
-    page.get_by_role("tab", name="Dynamics").click(force=True, timeout=TIMEOUT_MS)
+    open_tab(page, "Dynamics")
     _wait_text(page, "symbolic derivation on demand")
     _click(page, "Derive")
     _wait_text(page, f"{len(model.steps)} steps")          # derived in the background
@@ -67,7 +67,7 @@ def test_derive_planar2r_and_see_a_christoffel_symbol_as_mathml(planar_app, new_
 def test_bad_instructor_input_shows_a_message_not_a_traceback(planar_app, new_page):
     page = new_page()
     open_app(page, planar_app.url, sliders=PLANAR.n)
-    page.get_by_role("tab", name="Dynamics").click(force=True, timeout=TIMEOUT_MS)
+    open_tab(page, "Dynamics")
     page.get_by_text("Instructor input: D(q), V(q)", exact=True).dispatch_event("click", timeout=TIMEOUT_MS)
     area = page.locator("xpath=//label[normalize-space(.)='D(q)']"
                         "/ancestor::div[contains(concat(' ', @class, ' '), ' mantine-Flex-root ')][1]//textarea")

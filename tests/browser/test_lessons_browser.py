@@ -16,7 +16,7 @@ import pytest
 
 import lessons
 from tests.support import app_process
-from tests.support.browser import TIMEOUT_MS, TRACEBACK, choose_option, open_app, page_text
+from tests.support.browser import TIMEOUT_MS, TRACEBACK, choose_option, open_app, open_tab, page_text
 
 pytestmark = pytest.mark.browser
 
@@ -149,8 +149,7 @@ def test_every_step_of_the_lesson_renders(lessons_app, new_page, index):
     assert not lesson.broken, f"{lesson.id}: {lesson.error}"
     page = new_page()
     open_app(page, lessons_app.url)
-    # a real click: Mantine tabs ignore a dispatched click event
-    page.get_by_role("tab", name="Lessons").filter(visible=True).click(force=True, timeout=TIMEOUT_MS)
+    open_tab(page, "Lessons")
     first = next(k for k, x in enumerate(LESSONS) if not x.broken)   # the tab opens on it
     if index != first:
         choose_option(page, "Lesson", _lesson_label(index))

@@ -138,6 +138,27 @@ def click_button(page, text: str) -> None:
     button.click(force=True, timeout=TIMEOUT_MS)
 
 
+def open_tab(page, name: str) -> None:
+    """Select the viser tab called ``name`` and wait until it is the selected one.
+
+    A real (forced) click, repeated while the tab is not selected: Mantine tabs ignore a dispatched
+    click event, and a click that lands while the page is still mounting the tab group is lost."""
+    import time  # noqa: PLC0415
+
+    tab = page.get_by_role("tab", name=name, exact=True).filter(visible=True)
+    tab.wait_for(timeout=TIMEOUT_MS)
+    deadline = time.monotonic() + TIMEOUT_MS / 1000.0
+    while True:
+        tab.click(force=True, timeout=TIMEOUT_MS)
+        try:
+            page.wait_for_function("el => el.getAttribute('aria-selected') === 'true'", arg=tab.element_handle(),
+                                   timeout=5_000)
+            return
+        except Exception:  # noqa: BLE001 - playwright's TimeoutError: click again
+            if time.monotonic() > deadline:
+                raise
+
+
 def choose_option(page, label: str, option: str) -> None:
     """Pick ``option`` in the viser dropdown (Mantine Select) labelled ``label``."""
     row_input = slider_row(page, label).locator("input.mantine-Select-input")
