@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -26,7 +27,7 @@ import numpy as np
 
 import robots
 
-__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "quat_wxyz", "reach", "set_node_pose"]
+__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "quat_wxyz", "reach", "set_node_pose", "share_mesh_arrays"]
 
 log = logging.getLogger(__name__)
 
@@ -76,6 +77,41 @@ def set_node_pose(handle, wxyz: tuple[float, ...], position: tuple[float, ...]) 
     queue(messages.SetPositionMessage(impl.name, position))
 
 
+def share_mesh_arrays(scene, meshes) -> int:
+    """Let one tab's meshes use the arrays cached once for every tab; returns how many it swapped.
+
+    viser makes two private copies of a mesh's vertices and faces per tab: the handle's props (kept
+    as long as the tab) and the creation message (until it is sent), ~1.9 MB each for the UR5.  Our
+    cached arrays are read-only and equal, so pointing both at them frees the copies.  ``meshes``: (handle, vertices,
+    faces) triples.  On a viser laid out differently it swaps nothing (the copies just stay)."""
+    swapped = 0
+    try:
+        by_name = {}
+        for h, vertices, faces in meshes:
+            props = h._impl.props
+            swapped += _swap_array(props, "vertices", vertices) + _swap_array(props, "faces", faces)
+            by_name[h._impl.name] = (vertices, faces)
+        buffer = scene._websock_interface.get_message_buffer()
+        with buffer.buffer_lock:
+            queued = list(buffer.message_from_id.values())
+        for m in queued:
+            arrays = by_name.get(getattr(m, "name", None))
+            if arrays is not None and type(m).__name__ == "MeshMessage":
+                swapped += _swap_array(m.props, "vertices", arrays[0]) + _swap_array(m.props, "faces", arrays[1])
+    except (AttributeError, TypeError):  # another viser: nothing shared, nothing broken
+        log.debug("mesh arrays not shared", exc_info=True)
+    return swapped
+
+
+def _swap_array(props, name: str, shared: np.ndarray) -> int:
+    current = getattr(props, name, None)
+    if current is shared or not isinstance(current, np.ndarray) or current.shape != shared.shape \
+            or current.dtype != shared.dtype or not np.array_equal(current, shared):
+        return 0
+    object.__setattr__(props, name, shared)
+    return 1
+
+
 @lru_cache(maxsize=None)
 def _viser_messages():
     """viser's message classes (None if this viser lays them out differently)."""
@@ -112,10 +148,19 @@ def _mesh_parts(arm: robots.Robot):
         return ()
 
 
-@lru_cache(maxsize=None)
+_MESH_LOCK = threading.Lock()
+
+
 def _mesh_arrays(arm: robots.Robot) -> tuple[tuple, ...]:
     """Per mesh part: (frame index, node name, float32 vertices, uint32 faces, colour, wxyz, position),
-    converted once and shared by every tab (a UR5 is ~2.7 MB of arrays)."""
+    converted once and shared by every tab (a UR5 is ~1.9 MB of arrays).  Locked, so that tabs
+    connecting at once (and the start-up warm-up) share one copy instead of each loading its own."""
+    with _MESH_LOCK:
+        return _mesh_arrays_once(arm)
+
+
+@lru_cache(maxsize=None)
+def _mesh_arrays_once(arm: robots.Robot) -> tuple[tuple, ...]:
     out = []
     for p in _mesh_parts(arm):
         color = tuple((p.color or (180, 180, 180, 255))[:3])
@@ -293,11 +338,14 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
 
     mesh_parts = _mesh_arrays(arm)
     if mesh_parts:
+        shared = []
         for frame_index, name, vertices, faces, color, wxyz, position in mesh_parts:
             h = scene.add_mesh_simple(f"{prefix}/frame{frame_index}/mesh/{name}", vertices, faces, color=color,
                                       wxyz=wxyz, position=position)
             parts[frame_index].append(h)
             base_colors[id(h)] = color
+            shared.append((h, vertices, faces))
+        share_mesh_arrays(scene, shared)
     else:
         _add_primitives(scene, arm, prefix, r, parts, base_colors)
 

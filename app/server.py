@@ -81,6 +81,7 @@ class App:
     _matrices_due: dict = field(default_factory=dict)
     """Session -> None: tabs whose numeric matrices wait for the refresher (insertion ordered)."""
     _matrices_wake: threading.Event = field(default_factory=threading.Event)
+    _trim_timer: threading.Timer | None = None
 
     @property
     def presenter_mode(self) -> bool:
@@ -135,6 +136,7 @@ class App:
         # collection scans them all and stops every thread for ~0.5 s (measured: the presenter's
         # 95th-percentile lag).  Frozen objects are skipped by the collector; a departure unfreezes.
         gc.freeze()
+        self._trim_soon()
         if self.presenter_mode:
             self._wake.set()  # the presenter may have moved while this tab was being built
         log.info("tab %d ready in %.2f s (robot view %.2f s, lesson/dynamics views %.2f s)", client.client_id,
@@ -153,6 +155,19 @@ class App:
                 timer = threading.Timer(2.0, _release_memory)
                 timer.daemon = True
                 timer.start()
+            else:
+                self._trim_soon()
+
+    def _trim_soon(self) -> None:
+        """Hand free heap pages back to the OS 2 s after the last tab came or went (one timer for a
+        burst).  Sending a tab its scene needs megabytes of transient buffers (the UR5 meshes,
+        serialized and compressed); glibc would keep them as the server's resident memory."""
+        with self.lock:
+            if self._trim_timer is not None:
+                self._trim_timer.cancel()
+            self._trim_timer = threading.Timer(2.0, _trim_heap)
+            self._trim_timer.daemon = True
+            self._trim_timer.start()
 
     # ------------------------------------------------------------------ throttled matrices
     def matrices_due(self, session: Session) -> None:
@@ -323,10 +338,15 @@ def _server_stopped(server) -> bool:
 def _release_memory() -> None:
     """Give the memory of departed tabs back to the OS: glibc keeps freed heap pages otherwise, so
     after a class of 60 tabs the server would stay at its peak RSS (tests/test_load.py)."""
-    import ctypes  # noqa: PLC0415
-
     gc.unfreeze()
     gc.collect()
+    _trim_heap()
+
+
+def _trim_heap() -> None:
+    """``malloc_trim(0)``: return the free pages of every glibc arena to the OS (a few ms)."""
+    import ctypes  # noqa: PLC0415
+
     try:
         ctypes.CDLL("libc.so.6").malloc_trim(0)
     except (OSError, AttributeError):  # not glibc (macOS, musl): nothing to do

@@ -41,11 +41,13 @@ def _presenter_run(module: str) -> dict:
         pid = app.process.pid
         async with wire_load.TimedClient.connect(app.url) as warm:
             await wire_load.wait_sliders(warm, 6, timeout=120.0)
+        await asyncio.sleep(3.0)
         idle = wire_load.rss_mb(pid)
         async with contextlib.AsyncExitStack() as stack:
             t0 = time.perf_counter()
             clients = await wire_load.connect_many(stack, app.url, CLIENTS + 1)
             connect_s = time.perf_counter() - t0
+            await asyncio.sleep(3.0)  # the server trims its heap 2 s after the last tab came
             full = wire_load.rss_mb(pid)
             result = await wire_load.presenter_classroom(app.url, app.token, clients=clients, rate_hz=30.0,
                                                          updates=UPDATES, settle_s=60.0)
@@ -105,7 +107,8 @@ def run() -> list[dict]:
     rows.append({"name": "server memory per connected tab", "value": round(app["per_tab_mb"], 2), "unit": "MB",
                  "baseline": round(bare["per_tab_mb"], 2),
                  "ratio": round(app["per_tab_mb"] / bare["per_tab_mb"], 1) if bare["per_tab_mb"] > 0 else None,
-                 "note": "RSS growth / tabs; baseline: bare viser"})
+                 "note": "RSS growth / tabs, 3 s after they connected; the UR5 meshes are shared by every tab; "
+                         "baseline: bare viser"})
     bare_tabs = _per_tab_run(heavy=False, module="tests.support.bare_viser")["result"]
     quiet = _per_tab_run(heavy=False)["result"]
     heavy = _per_tab_run(heavy=True)
