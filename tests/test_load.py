@@ -153,11 +153,7 @@ def test_background_job_that_times_out_says_so_and_other_tabs_keep_flowing(live_
     delivered = []
 
     async def scenario():
-        async with wire_load.TimedClient.connect(url) as slow_tab, wire_load.TimedClient.connect(url) as other:
-            await wire_load.wait_sliders(slow_tab, 2)
-            await wire_load.wait_sliders(other, 2)
-            sessions = await _wait_session(app, 2)
-            slow = next(s for s in sessions if s.client.client_id != _client_id_of(app, other, sessions))
+        async with _two_tabs(app, url) as (slow_tab, slow, other):
             # Fill both worker threads with work that outlives its 0.2 s time bound.
             for _ in range(2):
                 slow.run_in_background(lambda: release.wait(10.0), on_done=delivered.append, timeout_s=0.2,
@@ -178,6 +174,16 @@ def test_background_job_that_times_out_says_so_and_other_tabs_keep_flowing(live_
     assert result.delivered > 0, result.summary()
     time.sleep(0.3)
     assert delivered == [], "a timed-out job must not deliver its late result"
+
+
+@contextlib.asynccontextmanager
+async def _two_tabs(app, url: str):
+    """Two connected planar-2R tabs: (the first one's wire client, its Session, the other wire client)."""
+    async with wire_load.TimedClient.connect(url) as first, wire_load.TimedClient.connect(url) as other:
+        await wire_load.wait_sliders(first, 2)
+        await wire_load.wait_sliders(other, 2)
+        sessions = await _wait_session(app, 2)
+        yield first, next(s for s in sessions if s.client.client_id != _client_id_of(app, other, sessions)), other
 
 
 def _client_id_of(app, wire_client, sessions) -> int:
@@ -280,11 +286,7 @@ def test_derivation_over_its_time_limit_is_stopped_says_so_and_other_tabs_keep_f
     errors = []
 
     async def scenario():
-        async with wire_load.TimedClient.connect(url) as slow_tab, wire_load.TimedClient.connect(url) as other:
-            await wire_load.wait_sliders(slow_tab, 2)
-            await wire_load.wait_sliders(other, 2)
-            sessions = await _wait_session(app, 2)
-            slow = next(s for s in sessions if s.client.client_id != _client_id_of(app, other, sessions))
+        async with _two_tabs(app, url) as (slow_tab, slow, other):
             await _workers_idle(app)
             slow.run_in_worker(worker_jobs.spin_forever, on_done=lambda _r: None,
                                on_error=lambda exc: (errors.append(exc), slow.status(f"Timed out: {exc}")),
