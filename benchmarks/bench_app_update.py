@@ -18,7 +18,6 @@ Budget: the full update under 1 ms of server compute.  Run: ``python benchmarks/
 from __future__ import annotations
 
 import asyncio
-import math
 import socket
 import sys
 import threading
@@ -31,6 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from benchmarks.timing import best_per_call  # noqa: E402
+
 
 def _free_port() -> int:
     with socket.socket() as s:
@@ -40,13 +41,7 @@ def _free_port() -> int:
 
 def _best_of(fn, repeats: int = 7, number: int = 200) -> float:
     """Best mean seconds per call over ``repeats`` batches (the least-disturbed batch on a shared machine)."""
-    best = math.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / number)
-    return best
+    return best_per_call(fn, calls=number, repeats=repeats, warm=False)
 
 
 def run() -> list[dict]:

@@ -12,6 +12,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from benchmarks.timing import best_per_call  # noqa: E402
 
 OURS = """
 import time
@@ -29,25 +33,12 @@ import time
 t0 = time.perf_counter()
 import sympy as sp
 from sympy.physics import mechanics as me
+from tests.support.mechanics_2r import lagranges_equations
 t1, c1 = time.perf_counter(), time.process_time()
-q1, q2 = me.dynamicsymbols("q1 q2")
-l1, lc1, lc2, m1, m2, I1, I2, g = sp.symbols("l1 lc1 lc2 m1 m2 I1 I2 g", real=True)
-N = me.ReferenceFrame("N")
-A = N.orientnew("A", "Axis", [q1, N.z])
-B = A.orientnew("B", "Axis", [q2, A.z])
-O = me.Point("O")
-O.set_vel(N, 0)
-C1, E = O.locatenew("C1", lc1 * A.x), O.locatenew("E", l1 * A.x)
-C2 = E.locatenew("C2", lc2 * B.x)
-for P, base, frame in ((C1, O, A), (E, O, A), (C2, E, B)):
-    P.v2pt_theory(base, N, frame)
-b1 = me.RigidBody("b1", C1, A, m1, (me.inertia(A, 0, 0, I1), C1))
-b2 = me.RigidBody("b2", C2, B, m2, (me.inertia(B, 0, 0, I2), C2))
-b1.potential_energy = m1 * g * C1.pos_from(O).dot(N.y)
-b2.potential_energy = m2 * g * C2.pos_from(O).dot(N.y)
-eqs = me.LagrangesMethod(me.Lagrangian(N, b1, b2), [q1, q2]).form_lagranges_equations()
+syms = dict(zip("l1 lc1 lc2 m1 m2 I1 I2 g".split(), sp.symbols("l1 lc1 lc2 m1 m2 I1 I2 g", real=True)))
+eqs, _ = lagranges_equations(syms)
 t2, c2 = time.perf_counter(), time.process_time()
-assert eqs.shape == (2, 1)
+assert len(eqs) == 2
 print(c2 - c1, t2 - t1, t1 - t0)
 """
 
@@ -62,13 +53,7 @@ def _cold(code: str) -> tuple[float, float, float]:
 
 def _best(fn, number: int, repeat: int = 5) -> float:
     """Best of ``repeat`` runs, CPU time per call (the shared machine's load inflates wall time)."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.process_time()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.process_time() - t0) / number)
-    return best
+    return best_per_call(fn, calls=number, repeats=repeat, clock=time.process_time, warm=False)
 
 
 def run() -> list[dict]:

@@ -20,7 +20,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -28,24 +27,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import robots  # noqa: E402
+from benchmarks.timing import per_call_us  # noqa: E402
 
 Row = dict
 
 
 def row(name: str, value: float, unit: str, baseline: float | None = None, ratio: float | None = None, note: str = "") -> Row:
     return {"name": name, "value": value, "unit": unit, "baseline": baseline, "ratio": ratio, "note": note}
-
-
-def per_call_us(fn: Callable[[], object], *, calls: int = 2000, repeats: int = 7) -> float:
-    """Best-of-``repeats`` mean time of one call, microseconds (the least disturbed run on a shared box)."""
-    fn()
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / calls)
-    return best * 1e6
 
 
 # -- the plain baseline ------------------------------------------------------------------------

@@ -26,6 +26,8 @@ from typing import Callable
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.timing import best_per_call  # noqa: E402
+
 CAP = 60.0
 REPEATS = 3
 
@@ -99,14 +101,7 @@ def best_cold(code: str, repeats: int = REPEATS) -> dict:
 
 
 def per_call_us(fn: Callable[[], object], *, calls: int = 200, repeats: int = 5) -> float:
-    fn()
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / calls)
-    return best * 1e6
+    return best_per_call(fn, calls=calls, repeats=repeats) * 1e6
 
 
 def _vs(name: str, fast: dict, base: dict, what: str) -> list[Row]:
@@ -124,7 +119,7 @@ def run() -> list[Row]:
     import sympy as sp
 
     import robots
-    from robots import printing, symbolic
+    from robots import printing
 
     rows: list[Row] = []
     det = best_cold(FAST_DET)

@@ -14,6 +14,7 @@ from sympy.physics import mechanics as me
 import robots
 from robots import symbolic
 from robots.dynamics import derive, euler_lagrange, numeric_dynamics, rnea, to_latex_document
+from tests.support import mechanics_2r
 
 SPATIAL_RPR = """
 # A spatial test arm: revolute, prismatic, revolute, with twists, offsets and full inertia tensors,
@@ -118,27 +119,6 @@ def _mechanics_to_symbols(exprs, qt, q, qd, qdd):
     return [e.subs(dict(zip(qt, q))) for e in out]
 
 
-def _mechanics_2r(syms):
-    """The planar 2R elbow arm with rigid bodies in sympy.physics.mechanics (relative angles)."""
-    l1, lc1, lc2, m1, m2, I1, I2, g = (syms[k] for k in ("l1", "lc1", "lc2", "m1", "m2", "I1", "I2", "g"))
-    q1, q2 = me.dynamicsymbols("q1 q2")
-    N = me.ReferenceFrame("N")
-    A = N.orientnew("A", "Axis", [q1, N.z])
-    B = A.orientnew("B", "Axis", [q2, A.z])
-    O = me.Point("O")
-    O.set_vel(N, 0)
-    C1, E = O.locatenew("C1", lc1 * A.x), O.locatenew("E", l1 * A.x)
-    C2 = E.locatenew("C2", lc2 * B.x)
-    for P, base, frame in ((C1, O, A), (E, O, A), (C2, E, B)):
-        P.v2pt_theory(base, N, frame)
-    b1 = me.RigidBody("b1", C1, A, m1, (me.inertia(A, 0, 0, I1), C1))
-    b2 = me.RigidBody("b2", C2, B, m2, (me.inertia(B, 0, 0, I2), C2))
-    b1.potential_energy = m1 * g * C1.pos_from(O).dot(N.y)
-    b2.potential_energy = m2 * g * C2.pos_from(O).dot(N.y)
-    lm = me.LagrangesMethod(me.Lagrangian(N, b1, b2), [q1, q2])
-    return list(lm.form_lagranges_equations()), (q1, q2)
-
-
 # ---------------------------------------------------------------------------------------------
 # The planar 2R elbow arm (Spong 7.4.2)
 
@@ -195,7 +175,7 @@ def test_seed_christoffel_formulas_are_not_what_we_produce():
 def test_planar2r_equations_equal_lagranges_method():
     arm = robots.load("planar2r")
     eom = derive(arm).eom
-    eqs, qt = _mechanics_2r(symbolic.parameter_symbols(arm))
+    eqs, qt = mechanics_2r.lagranges_equations(symbolic.parameter_symbols(arm))
     theirs = _mechanics_to_symbols(eqs, qt, eom.q, eom.qd, eom.qdd)
     for k in range(2):
         assert sp.simplify(eom.tau[k] - theirs[k]) == 0
