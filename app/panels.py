@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import html
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import robots
 
@@ -208,45 +208,44 @@ def build_robot_panels(session: "Session", view: "RobotView") -> RobotPanels:
     row.on_update(g(on_row))
     dh_row.on_update(g(lambda _e: session.on_overlay_widget()))
 
-    def derive(_e) -> None:
-        sym_button.disabled = True
-        symbolic_A.content = mathview.wrap("Symbolic", "<i>deriving… (the UR5 takes a few seconds)</i>")
+    def show_frames(result) -> None:
+        p.symbolic = result
+        _show_symbolic(p, arm)
 
-        def done(result) -> None:
-            p.symbolic = result
-            _show_symbolic(p, arm)
-            sym_button.disabled = False
-
-        def failed(exc) -> None:
-            sym_button.disabled = False
-            symbolic_A.content = mathview.wrap("Symbolic", f"<i>failed: {html.escape(str(exc))}</i>")
-            session.status(f"Symbolic derivation failed: {exc}")
-
-        session.run_in_worker(mathview.symbolic_frames_html, arm, on_done=done, on_error=failed,
-                              timeout_s=SYMBOLIC_TIMEOUT_S, progress_text=f"Deriving A_i, T, J of {arm.name}…")
-    sym_button.on_click(g(derive))
-
-    def derive_det(_e) -> None:
-        det_button.disabled = True
-        symbolic_det.content = mathview.wrap("det J", "<i>deriving…</i>")
-
-        def done(body: str) -> None:
-            symbolic_det.content = mathview.wrap("det J (factored)", body)
-            det_button.disabled = False
-
-        def failed(exc) -> None:
-            det_button.disabled = False
-            symbolic_det.content = mathview.wrap("det J", f"<i>failed: {html.escape(str(exc))}</i>")
-            session.status(f"det J derivation failed: {exc}")
-
-        session.run_in_worker(mathview.symbolic_det_html, arm, on_done=done, on_error=failed,
-                              timeout_s=SYMBOLIC_TIMEOUT_S, progress_text=f"Deriving det J of {arm.name}…")
-    det_button.on_click(g(derive_det))
+    sym_button.on_click(g(_derivation(session, arm, sym_button, symbolic_A, "Symbolic", "A_i, T, J",
+                                      mathview.symbolic_frames_html, show_frames)))
+    det_button.on_click(g(_derivation(session, arm, det_button, symbolic_det, "det J", "det J",
+                                      mathview.symbolic_det_html,
+                                      lambda body: setattr(symbolic_det, "content",
+                                                           mathview.wrap("det J (factored)", body)))))
 
     def table_done(body: str) -> None:
         dh_table.content = mathview.wrap("DH table (standard DH)", body)
     session.run_in_background(lambda: mathview.dh_table_html(arm), on_done=table_done, timeout_s=60.0)
     return p
+
+
+def _derivation(session: "Session", arm: robots.Robot, button, slot, title: str, what: str,
+                fn: Callable[[robots.Robot], Any], show: Callable[[Any], None]) -> Callable[[Any], None]:
+    """The click handler of a "Derive ..." button: ``fn(arm)`` in a worker process (the button is
+    disabled and ``slot`` says "deriving…" meanwhile), then ``show(result)``; a failure or the time
+    limit shows in ``slot`` and the status line."""
+    def start(_event) -> None:
+        button.disabled = True
+        slot.content = mathview.wrap(title, "<i>deriving… (in the background; the UR5 takes a few seconds)</i>")
+
+        def done(result) -> None:
+            show(result)
+            button.disabled = False
+
+        def failed(exc: BaseException) -> None:
+            button.disabled = False
+            slot.content = mathview.wrap(title, f"<i>failed: {html.escape(str(exc))}</i>")
+            session.status(f"Symbolic {what} failed: {exc}")
+
+        session.run_in_worker(fn, arm, on_done=done, on_error=failed, timeout_s=SYMBOLIC_TIMEOUT_S,
+                              progress_text=f"Deriving {what} of {arm.name}…")
+    return start
 
 
 def _show_symbolic(p: RobotPanels, arm: robots.Robot) -> None:
