@@ -442,10 +442,15 @@ class Session:
             fut.cancel()
 
     def _if_open(self, fn: Callable[[], Any]) -> Callable[[], Any]:
+        """``fn`` as a job of this tab: skipped once the tab closed, and any worker-process call made
+        inside it (even deep down, e.g. the answer checker's) is stopped when the tab closes."""
+        from robots.workers import cancelled_when  # noqa: PLC0415
+
         def run():
             if self.closed:
                 return None
-            return fn()
+            with cancelled_when(lambda: self.closed):
+                return fn()
         return run
 
     def _need_view(self) -> RobotView:

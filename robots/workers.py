@@ -22,6 +22,8 @@ worker's caches (``functools.lru_cache`` on a robot) hit on the next call.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import os
 import pickle
 import select
@@ -33,12 +35,37 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-__all__ = ["PortableFunction", "WorkerCancelled", "WorkerFailed", "WorkerPool", "WorkerTimeout", "lambdify"]
+__all__ = ["PortableFunction", "WorkerCancelled", "WorkerFailed", "WorkerPool", "WorkerTimeout", "cancelled_when",
+           "lambdify"]
 
 _ROOT = str(Path(__file__).resolve().parent.parent)
 _HEADER = struct.Struct("<Q")
 _POLL_S = 0.1
 """How often a waiting call checks ``cancelled()``."""
+
+
+_CANCELLED: contextvars.ContextVar[Callable[[], bool] | None] = contextvars.ContextVar("workers_cancelled",
+                                                                                     default=None)
+
+
+@contextlib.contextmanager
+def cancelled_when(predicate: Callable[[], bool]):
+    """Within this block (in this thread), every :meth:`WorkerPool.call` that names no
+    ``cancelled`` of its own stops -- its worker killed -- as soon as ``predicate()`` is true.  The
+    app wraps each tab's background jobs in it, so code deep inside a job (e.g. the answer
+    checker's symbolic step) is cancelled when the tab disconnects without passing anything down.
+
+    >>> with cancelled_when(lambda: True):
+    ...     WorkerPool(preload=()).call(abs, -1, timeout_s=5)
+    Traceback (most recent call last):
+    ...
+    robots.workers.WorkerCancelled: cancelled while waiting for a worker
+    """
+    token = _CANCELLED.set(predicate)
+    try:
+        yield
+    finally:
+        _CANCELLED.reset(token)
 
 
 class WorkerTimeout(TimeoutError):
@@ -93,6 +120,8 @@ class WorkerPool:
             payload = pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL)
         except (pickle.PicklingError, TypeError, AttributeError) as exc:
             raise TypeError(f"cannot send {getattr(fn, '__qualname__', fn)!r} to a worker: {exc}") from None
+        if cancelled is None:
+            cancelled = _CANCELLED.get()
         deadline = time.monotonic() + timeout_s
         proc = self._acquire(deadline, cancelled)
         ok = False
@@ -146,6 +175,8 @@ class WorkerPool:
             while True:
                 if self._closed:
                     raise WorkerCancelled("the worker pool is closed")
+                if cancelled is not None and cancelled():
+                    raise WorkerCancelled("cancelled while waiting for a worker")
                 if self._idle:
                     self._busy += 1
                     return self._idle.pop()
@@ -155,8 +186,6 @@ class WorkerPool:
                 left = deadline - time.monotonic()
                 if left <= 0:
                     raise WorkerTimeout("every worker stayed busy until the time limit")
-                if cancelled is not None and cancelled():
-                    raise WorkerCancelled("cancelled while waiting for a worker")
                 self._cond.wait(min(left, _POLL_S))
 
     def _release(self, proc: subprocess.Popen | None, *, kill: subprocess.Popen | None) -> None:

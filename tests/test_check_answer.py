@@ -222,6 +222,25 @@ def test_symbolic_step_is_bounded_and_the_worker_is_replaced():
     assert check_module.symbolic_zero([sp.sin(q1) ** 2 + sp.cos(q1) ** 2 - 1], timeout_s=20) == [True]
 
 
+def test_symbolic_step_stops_when_its_tab_closes():
+    """The app runs each check inside ``robots.workers.cancelled_when(tab closed)``: a student who
+    leaves mid-check does not leave a worker simplifying for nobody."""
+    import threading
+    import time
+
+    from robots.workers import cancelled_when
+
+    xs = sp.symbols("x1:9", real=True)
+    enormous = sp.Add(*xs) ** 24 - 1
+    closed = threading.Event()
+    threading.Timer(1.0, closed.set).start()
+    t0 = time.monotonic()
+    with cancelled_when(closed.is_set):
+        assert check_module.symbolic_zero([enormous], timeout_s=60) is None
+    assert time.monotonic() - t0 < 15  # stopped at the close, not after the 60 s bound
+    assert check_module.symbolic_zero([sp.sin(q1) ** 2 + sp.cos(q1) ** 2 - 1], timeout_s=20) == [True]
+
+
 def test_latex_translation():
     assert to_plain(r"\frac12") == "((1)/(2))"
     assert to_plain(r"\sin^2 q_1") == "(sin(q1))**(2)"
