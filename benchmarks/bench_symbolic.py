@@ -7,7 +7,8 @@ Every ratio is against a baseline measured in the same run on the same machine:
   vs the naive route: the base-frame J from the raw products A_1...A_i, ``sympy.simplify(J.det())``,
   stopped at ``CAP`` seconds (then reported as "> CAP s" and the ratio is a lower bound);
 - ``frames`` + ``jacobian`` of the UR5 cold vs the seed code's route (``trigsimp(expand(e))`` on each
-  entry of each T_0^i and of J), same cap;
+  entry of each T_0^i and of J), same cap; and vs ``sympy.physics.mechanics`` building the same chain
+  (frames by ``orientnew``, points by ``locatenew``, J from position and angular velocity);
 - the 6 x 6 numeric Jacobian as MathML per call (slider callbacks): ``numeric_matrix_mathml`` vs
   LaTeX of a sympy Matrix of the same numbers through ``latex2mathml``.
 Cold times are the best of ``REPEATS`` fresh interpreters, wall clock and CPU (process) time: the
@@ -67,6 +68,39 @@ for entries in symbolic.row_entries(arm):
 o_n = T[-1][:3, 3]
 J = sp.Matrix.hstack(*[T[i][:3, 2].cross(o_n - T[i][:3, 3]).applyfunc(tidy).col_join(T[i][:3, 2]) for i in range(6)])
 result = J[0, 0]
+"""
+MECHANICS_FRAMES = """
+from sympy.physics import mechanics as me
+q = symbolic.joint_symbols(arm)
+qt = me.dynamicsymbols(f"q1:{len(q) + 1}")
+to_t = dict(zip(q, qt))
+N = me.ReferenceFrame("N")
+O = me.Point("O")
+F, P, T = N, O, []
+for i, (theta, d, a, alpha) in enumerate(symbolic.row_entries(arm), start=1):
+    Z = F.orientnew(f"Z{i}", "Axis", [theta.xreplace(to_t), F.z])
+    P = P.locatenew(f"O{i}", d.xreplace(to_t) * F.z + a * Z.x)
+    F = Z.orientnew(f"F{i}", "Axis", [alpha, Z.x])
+    T.append((N.dcm(F), P.pos_from(O).to_matrix(N)))
+p = T[-1][1]
+w = F.ang_vel_in(N).to_matrix(N)
+qd = [x.diff(me.dynamicsymbols._t) for x in qt]
+J = p.jacobian(qt).col_join(w.jacobian(qd))
+
+
+class Check:  # printed after the timing: max |J - robots.jacobian| at a random pose
+    def __str__(self):
+        import numpy as np
+        rng = np.random.default_rng(1)
+        values = rng.uniform(-3, 3, len(q))
+        subs = {**{s: arm.parameters[s.name] for s in J.free_symbols if s.name in arm.parameters},
+                **dict(zip(qt, values))}
+        ours = robots.jacobian(arm, values)
+        theirs = np.array(J.xreplace(subs).evalf(), dtype=float)
+        return str(float(np.max(np.abs(ours - theirs))))
+
+
+result = Check()
 """
 
 
@@ -141,6 +175,15 @@ def run() -> list[Row]:
     frames = best_cold(FAST_FRAMES)
     seed = cold(SEED_FRAMES)
     rows += _vs("UR5 frames T_0^i + J, cold", frames, seed, "trigsimp(expand(entry)) per entry (the seed code)")
+    mech = best_cold(MECHANICS_FRAMES)
+    if not float(mech["result"]) < 1e-9:
+        raise AssertionError(f"sympy.physics.mechanics' UR5 Jacobian differs from robots.jacobian by {mech['result']}")
+    rows += [row(f"UR5 frames T_0^i + J, cold vs sympy.physics.mechanics ({label})", frames[key], "s", mech[key],
+                 mech[key] / frames[key],
+                 "baseline: the same DH chain as mechanics ReferenceFrame.orientnew + Point.locatenew, J from "
+                 "the tool point's position and F6's angular velocity (unsimplified, as mechanics gives it); "
+                 f"same J checked numerically (max diff {float(mech['result']):.1e}); ratio = speed-up")
+             for key, label in (("wall", "wall"), ("cpu", "CPU"))]
 
     arm = robots.load("ur5")
     J = robots.kinematics(arm, arm.home).jacobian
