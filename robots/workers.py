@@ -307,7 +307,11 @@ def _serve(memory_mb: int, preload: tuple[str, ...], nice: int) -> None:  # prag
             importlib.import_module(name)
         except ImportError:
             pass
-    inp, out = sys.stdin.buffer, sys.stdout.buffer
+    # The replies get a private copy of stdout; fd 1 and sys.stdout then point at stderr, so a stray
+    # print() in a computation cannot corrupt the framing.
+    inp, out = sys.stdin.buffer, os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
     while True:
         head = inp.read(_HEADER.size)
         if len(head) < _HEADER.size:

@@ -133,6 +133,11 @@ def test_a_builtin_robot_travels_by_name_and_a_file_robot_by_value(pool):
     assert name == "planar2r" and arm_id != cached_id
 
 
+def test_printing_in_the_worker_does_not_corrupt_the_reply(pool):
+    assert pool.call(jobs.chatty, 21, timeout_s=60) == 42
+    assert pool.call(jobs.add, 1, 2, timeout_s=60) == 3
+
+
 def test_a_closed_pool_refuses_calls():
     pool = WorkerPool(max_workers=1, preload=())
     pool.close()

@@ -41,3 +41,11 @@ def robot_identity(arm) -> tuple[str, int, int]:
 
 def unpicklable_result():
     return lambda: None
+
+
+def chatty(x):
+    """Prints to stdout (and at the C level) before answering: the reply must still arrive intact."""
+    import os
+    print("some library talking on stdout", flush=True)
+    os.write(1, b"raw bytes on fd 1\n")
+    return x * 2
