@@ -233,7 +233,7 @@ class DynamicsView:
                 self.message(f"Could not derive {what}: {text}", error=True)
 
         self.session.run_in_background(job, on_done=done, on_error=failed, timeout_s=DERIVE_TIMEOUT_S + 15.0,
-                                       progress_text=progress)
+                                       progress_text=progress, waits=True)
 
     def show_model(self, model: dyn_model.DerivationModel, source: str) -> None:
         self.model = model
@@ -444,7 +444,7 @@ class DynamicsView:
                 self.w["sim_status"].content = _small(f"Could not prepare the simulation: {exc}", error=True)
 
         self.session.run_in_background(lambda: _sim_model(self.session, source, arm), on_done=done,
-                                       on_error=failed, timeout_s=DERIVE_TIMEOUT_S + 15.0)
+                                       on_error=failed, timeout_s=DERIVE_TIMEOUT_S + 15.0, waits=True)
 
     def _start_sim(self, model: dyn_sim.SimModel, source: str) -> None:
         if source == ROBOT:
@@ -794,5 +794,5 @@ def build(session: "Session") -> DynamicsView:
     # The drive panel's MathML is prepared in the background (sympy), so the tab opens at once.
     session.run_in_background(lambda: _drives_html_cached(session),
                               on_done=lambda text: setattr(w["drives_html"], "content", text),
-                              on_error=lambda exc: log.error("drive panel: %s", exc))
+                              on_error=lambda exc: log.error("drive panel: %s", exc), waits=True)
     return view

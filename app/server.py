@@ -59,6 +59,11 @@ class App:
     """The presenter token (None: presenter mode off)."""
     executor: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(max_workers=2,
                                                                                     thread_name_prefix="app-bg"))
+    """Threads for background work done here (progress files, the checker's parsing, MathML)."""
+    waiters: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(max_workers=16,
+                                                                                   thread_name_prefix="app-wait"))
+    """Threads that only wait for worker processes (``Session.run_in_worker``): a long derivation
+    never holds up another tab's background job."""
     workers: WorkerPool = field(default_factory=lambda: WorkerPool(max_workers=2, memory_mb=2048))
     """Worker processes for symbolic derivations (``Session.run_in_worker``); started on first use."""
     sessions: dict[int, Session] = field(default_factory=dict)
@@ -102,6 +107,7 @@ class App:
         self._wake.set()
         self._matrices_wake.set()
         self.executor.shutdown(wait=False, cancel_futures=True)
+        self.waiters.shutdown(wait=False, cancel_futures=True)
         self.workers.close()
         self.server.stop()
 

@@ -22,7 +22,7 @@ Session API (for ``app/lesson_view.py`` and ``app/dynamics_view.py``, which defi
     The tab's own viser GUI, scene and client handle.
 ``session.add_tab(title, icon=None)``
     A new tab in the tab group, returned as a viser tab handle: ``with tab: session.gui.add_...``.
-``session.run_in_background(fn, *, on_done, timeout_s=60.0, progress_text=None, on_error=None)``
+``session.run_in_background(fn, *, on_done, timeout_s=60.0, progress_text=None, on_error=None, waits=False)``
     Run ``fn()`` on the app's thread pool; ``on_done(result)`` is called with the result (in the
     worker thread, guarded: exceptions go to the status line and the terminal).  A tab that has
     disconnected receives nothing.  Returns a ``concurrent.futures.Future``.
@@ -33,7 +33,8 @@ Session API (for ``app/lesson_view.py`` and ``app/dynamics_view.py``, which defi
     disconnects, the worker is killed (nothing keeps running); ``on_error`` then gets a
     ``TimeoutError``.  ``progress_text`` shows in the status line with the seconds elapsed.
 ``session.call_worker(fn, *args, timeout_s, progress_text=None)``
-    Blocking form, for a ``run_in_background`` job that mixes worker results with cheap local work.
+    Blocking form, for a ``run_in_background(..., waits=True)`` job that mixes worker results with
+    cheap local work.
     An exception raised by ``fn`` comes back as ``robots.workers.WorkerFailed`` unless its class
     name is one of ``dyn_model.InputError``/``ValueError`` (re-raised as that class, message kept).
 ``session.guard(fn)``
@@ -338,8 +339,10 @@ class Session:
 
     def run_in_background(self, fn: Callable[[], Any], *, on_done: Callable[[Any], None],
                           timeout_s: float = 60.0, progress_text: str | None = None,
-                          on_error: Callable[[BaseException], None] | None = None) -> Future:
-        """See the module docstring.  A timeout stops waiting (the thread itself cannot be killed)."""
+                          on_error: Callable[[BaseException], None] | None = None, waits: bool = False) -> Future:
+        """See the module docstring.  A timeout stops waiting (the thread itself cannot be killed).
+        ``waits``: ``fn`` mostly waits for worker processes (``call_worker``): run it on the app's
+        waiting threads, so it does not hold one of the few threads for local work."""
         if progress_text:
             self.status(progress_text)
         state = {"finished": False}
@@ -385,7 +388,7 @@ class Session:
         timer = threading.Timer(timeout_s, lambda: finish(
             lambda: fail(TimeoutError(f"gave up after {timeout_s:g} s"), "Timed out")))
         timer.daemon = True
-        fut = self.app.executor.submit(self._if_open(fn))
+        fut = (self.app.waiters if waits else self.app.executor).submit(self._if_open(fn))
         self._futures.add(fut)
         timer.start()
         fut.add_done_callback(done)
@@ -422,7 +425,7 @@ class Session:
         """See the module docstring."""
         return self.run_in_background(
             lambda: self.call_worker(fn, *args, timeout_s=timeout_s, progress_text=progress_text),
-            on_done=on_done, on_error=on_error, progress_text=progress_text,
+            on_done=on_done, on_error=on_error, progress_text=progress_text, waits=True,
             timeout_s=timeout_s + 15.0)  # the worker's own limit comes first; this only guards the wait
 
     # ------------------------------------------------------------------ internals

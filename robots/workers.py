@@ -135,6 +135,8 @@ class WorkerPool:
             status, value = pickle.loads(self._read_reply(proc, deadline, cancelled))
             ok = True
         except (BrokenPipeError, EOFError, pickle.UnpicklingError) as exc:
+            if self._closed:
+                raise WorkerCancelled("the worker pool was closed") from None
             raise WorkerFailed(f"the worker process ended unexpectedly ({type(exc).__name__})") from None
         finally:
             self._release(proc if ok else None, kill=None if ok else proc)
@@ -154,13 +156,17 @@ class WorkerPool:
         threading.Thread(target=lambda: self._try(abs, 0), name="workers-warm-up", daemon=True).start()
 
     def close(self) -> None:
-        """Kill the idle workers; a running call's worker is killed when that call returns."""
+        """Kill every worker, idle or running (a running call raises :class:`WorkerCancelled`)."""
         with self._cond:
             self._closed = True
             idle, self._idle = self._idle, []
+            running = list(self._running)
             self._cond.notify_all()
         for proc in idle:
             _kill(proc)
+        for proc in running:
+            if proc.poll() is None:
+                proc.kill()  # its call sees the pipe close and reaps it
 
     # ------------------------------------------------------------------ internals
     def _try(self, fn, *args) -> None:

@@ -341,3 +341,33 @@ def test_a_ur5_tab_keeps_no_private_copy_of_the_meshes():
         asyncio.run(scenario())
     finally:
         app.shutdown()
+
+
+def test_long_derivations_do_not_hold_up_another_tabs_background_work(live_app):
+    """Three tabs' worth of endless derivations (more than there are worker processes) queue on the
+    app's waiting threads; another tab's ordinary background job still runs at once."""
+    from tests.support import worker_jobs
+
+    app, url = live_app
+    done = threading.Event()
+
+    async def scenario():
+        async with _two_tabs(app, url) as (_busy_tab, busy, other):
+            await _workers_idle(app)
+            for _ in range(3):
+                busy.run_in_worker(worker_jobs.spin_forever, on_done=lambda _r: None, on_error=lambda _e: None,
+                                   timeout_s=60.0)
+            deadline = time.monotonic() + 30.0
+            while len(app.workers._running) < 2 and time.monotonic() < deadline:
+                await asyncio.sleep(0.05)
+            sessions = await _wait_session(app, 2)
+            mine = next(s for s in sessions if s is not busy)
+            t0 = time.monotonic()
+            mine.run_in_background(lambda: 7, on_done=lambda _r: done.set(), timeout_s=10.0)
+            while not done.is_set() and time.monotonic() - t0 < 10.0:
+                await asyncio.sleep(0.02)
+            return time.monotonic() - t0, len(app.workers._running)
+
+    waited, running = asyncio.run(scenario())
+    assert running == 2  # both workers busy with the endless derivations (the third one queued)
+    assert done.is_set() and waited < 2.0, f"the other tab's job waited {waited:.1f} s"

@@ -138,6 +138,30 @@ def test_printing_in_the_worker_does_not_corrupt_the_reply(pool):
     assert pool.call(jobs.add, 1, 2, timeout_s=60) == 3
 
 
+def test_closing_the_pool_stops_a_running_call():
+    pool = WorkerPool(max_workers=1, preload=())
+    errors = []
+    t = threading.Thread(target=lambda: errors.append(_raises(lambda: pool.call(jobs.spin_forever, timeout_s=60))))
+    t.start()
+    deadline = time.monotonic() + 30
+    while not pool._running and time.monotonic() < deadline:
+        time.sleep(0.05)
+    (worker,) = [p.pid for p in pool._running]
+    pool.close()
+    t.join(15)
+    assert not t.is_alive() and isinstance(errors[0], WorkerCancelled), errors
+    time.sleep(0.2)
+    assert not _alive(worker)
+
+
+def _raises(fn):
+    try:
+        fn()
+    except Exception as exc:  # noqa: BLE001
+        return exc
+    return None
+
+
 def test_a_closed_pool_refuses_calls():
     pool = WorkerPool(max_workers=1, preload=())
     pool.close()
