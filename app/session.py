@@ -373,7 +373,8 @@ class Session:
                 return
             exc = fut.exception()
             if exc is not None:
-                if self.closed:  # the tab left (its worker was stopped): nobody to tell, nothing wrong
+                if self.closed or type(exc).__name__ == "WorkerCancelled":
+                    # the tab left, or the server is stopping (its worker was stopped): nothing wrong
                     log.debug("background task of a closed tab ended: %r", exc)
                 elif isinstance(exc, TimeoutError):
                     log.warning("background task stopped: %s", exc)

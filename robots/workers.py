@@ -295,8 +295,22 @@ def _serve(memory_mb: int, preload: tuple[str, ...], nice: int) -> None:  # prag
     """Worker loop: read pickled ``(fn, args)`` on stdin, write ``("ok", result)`` or
     ``("error", (type name, message, traceback))`` on stdout (length-prefixed, from our parent only)."""
     import importlib
+    import signal
     import traceback
 
+    # Ctrl-C in the terminal reaches the whole process group: the parent decides when a worker
+    # stops (it kills it, or closes stdin).  And a worker whose parent died stops by itself, even
+    # mid-computation (it would otherwise finish a runaway simplification for nobody).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+
+    def watchdog() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watchdog, name="parent-watchdog", daemon=True).start()
     try:
         import resource
 

@@ -167,3 +167,38 @@ def test_a_closed_pool_refuses_calls():
     pool.close()
     with pytest.raises(WorkerCancelled):
         pool.call(jobs.add, 1, 2, timeout_s=5)
+
+
+def test_a_worker_ignores_ctrl_c_and_stops_when_its_parent_dies(tmp_path):
+    """SIGINT (Ctrl-C reaches the whole process group) does not kill a worker mid-call; a worker
+    whose parent died exits by itself, even mid-computation."""
+    import signal
+    import subprocess
+    import sys
+
+    pool = WorkerPool(max_workers=1, preload=())
+    try:
+        worker = pool.call(jobs.pid, timeout_s=60)
+        os.kill(worker, signal.SIGINT)
+        time.sleep(0.3)
+        assert pool.call(jobs.pid, timeout_s=60) == worker
+    finally:
+        pool.close()
+    # A parent process that starts a spinning call and is then killed with SIGKILL:
+    code = ("import sys, threading, time; sys.path.insert(0, sys.argv[1]);"
+            "from robots.workers import WorkerPool; from tests.support import worker_jobs as j;"
+            "p = WorkerPool(max_workers=1, preload=());"
+            "threading.Thread(target=lambda: p.call(j.spin_forever, timeout_s=600), daemon=True).start();"
+            "time.sleep(3); print(p.pids()[0], flush=True); time.sleep(600)")
+    parent = subprocess.Popen([sys.executable, "-c", code, str(Path(__file__).resolve().parents[1])],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        orphan = int(parent.stdout.readline())
+        assert _alive(orphan)
+    finally:
+        parent.kill()
+        parent.wait()
+    deadline = time.monotonic() + 10
+    while _alive(orphan) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(orphan), "the worker outlived its parent"
