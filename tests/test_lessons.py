@@ -332,6 +332,14 @@ def test_lessons_tab_end_to_end(tmp_path, monkeypatch):
         run(c.click(c.uuid_of("Next", "GuiButtonMessage")))
         wait(lambda: s.robot.name == "ur5")
         run(c.wait_until(lambda cl: "The general A matrix" in htmls()))
+
+        def shown(cl, label, kind) -> bool:  # the step text can arrive before its exercise widgets
+            try:
+                cl.uuid_of(label, kind)
+                return True
+            except KeyError:
+                return False
+        run(c.wait_until(lambda cl: shown(cl, "Answer", "GuiTextMessage") and shown(cl, "Check", "GuiButtonMessage")))
         answer = c.uuid_of("Answer", "GuiTextMessage")
         run(c.set_value(answer, "[[cos(theta), -sin(theta)*cos(alpha), sin(theta)*sin(alpha), a*cos(theta)],"
                                 " [sin(theta), cos(theta)*cos(alpha), -cos(theta)*sin(alpha), a*sin(theta)],"
