@@ -71,14 +71,17 @@ def _per_tab_run(heavy: bool, module: str | None = None) -> dict:
         async with contextlib.AsyncExitStack() as stack:
             clients = await wire_load.connect_many(stack, app.url, CLIENTS)
             t0 = time.perf_counter()
+
+            async def finished(c) -> float:  # when this tab's derivation ended (seconds after t0)
+                await c.wait_until(deriving, timeout=60.0)  # its click took effect
+                await c.wait_until(lambda c: not deriving(c), timeout=300.0)
+                return time.perf_counter() - t0
+
+            watchers = [asyncio.ensure_future(finished(c)) for c in clients[:len(HEAVY)]] if heavy else []
             result = await wire_load.per_tab_classroom(app.url, clients=clients, rate_hz=10.0, updates=30,
                                                        heavy_button=HEAVY if heavy else None, settle_s=60.0)
             moved_s = time.perf_counter() - t0
-            heavy_s = None
-            if heavy:  # how long the derivations ran (they must overlap the whole measurement)
-                for c in clients[:len(HEAVY)]:
-                    await c.wait_until(lambda c: not deriving(c), timeout=300.0)
-                heavy_s = time.perf_counter() - t0
+            heavy_s = max(await asyncio.gather(*watchers)) if watchers else None
             return result, moved_s, heavy_s
 
     with running_app(timeout=120.0, module=module) as app:
@@ -127,8 +130,9 @@ def run() -> list[dict]:
                      "ratio": round(per_tab.p(q) / quiet.p(q), 2),
                      "note": "send -> the tab's own new frame-1 pose; baseline: the same class without the derivations"
                              + (f"; worst tab p95 {max(per_tab.per_client_p95_s) * 1e3:.0f} ms, seen individually "
-                                f"{100 * per_tab.delivered_fraction:.0f} %; the derivations ran {heavy['heavy_s']:.1f} s "
-                                f"(in worker processes), the moves {heavy['moved_s']:.1f} s" if q == 95 else "")})
+                                f"{100 * per_tab.delivered_fraction:.0f} %; the derivations (worker processes) were done "
+                                f"{heavy['heavy_s']:.1f} s after the moves began, the moves took {heavy['moved_s']:.1f} s"
+                                if q == 95 else "")})
     return rows
 
 
