@@ -327,9 +327,12 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
         frames.append(f)
         axes.append(scene.add_frame(f"{prefix}/frame{i}/axes", axes_length=axes_length, axes_radius=axes_radius,
                                     origin_radius=axes_radius * 1.6))
+        # Odd and even frames put their label on opposite sides of the origin: consecutive frames
+        # that sit close together (the UR5's {4} and {5}) keep readable labels.
+        side = 1.0 if i % 2 == 0 else -1.0
         labels.append(scene.add_label(f"{prefix}/frame{i}/label", "{" + str(i) + "}",
-                                      position=(axes_length * 0.15, axes_length * 0.15, axes_length * 0.3),
-                                      anchor="bottom-left", font_screen_scale=0.9))
+                                      position=(side * axes_length * 0.15, side * axes_length * 0.15, axes_length * 0.3),
+                                      anchor="bottom-left" if side > 0 else "bottom-right", font_screen_scale=0.9))
         parts.append([])
         if i < N:
             z_lines.append(scene.add_line_segments(
