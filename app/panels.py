@@ -108,7 +108,7 @@ def build_shared_panels(session: "Session", *, presenter_mode: bool) -> SharedPa
     robot = gui.add_dropdown("Robot", tuple(robots.names()), initial_value=robots.names()[0])
     token = gui.add_text("Presenter token", "", hint="Type the token printed in the terminal to drive every tab") \
         if presenter_mode else None
-    status = gui.add_html(_status("Ready."))
+    status = gui.add_html(status_html("Ready."))
     joints = gui.add_folder("Joints")
     with joints:
         home = gui.add_button("Home", order=1000)
@@ -268,5 +268,6 @@ def _deg(x: float) -> float:
     return float(x) * 180.0 / 3.141592653589793
 
 
-def _status(text: str) -> str:
-    return f"<span style='font-size:0.85em'>{html.escape(text)}</span>"
+def status_html(text: str) -> str:
+    """The status line's HTML: one line of plain text, indented like the widgets above and below."""
+    return f"<div style='font-size:0.85em;padding:2px 9px'>{html.escape(text.replace(chr(10), ' '))}</div>"

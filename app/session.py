@@ -320,8 +320,10 @@ class Session:
             self._repaint_highlight()
 
     def status(self, text: str) -> None:
+        from .panels import status_html  # noqa: PLC0415  (panels imports this module)
+
         if self.shared is not None and not self.closed:
-            self.shared.status.content = _status_html(text)
+            self.shared.status.content = status_html(text)
 
     def add_tab(self, title: str, icon: Any = None):
         assert self.shared is not None
@@ -753,11 +755,6 @@ def _USER_ERRORS() -> tuple[type[Exception], ...]:
     from .dyn_model import InputError  # noqa: PLC0415
 
     return (InputError, ValueError)
-
-
-def _status_html(text: str) -> str:
-    safe = text.replace("\n", " ").replace("<", "&lt;")
-    return f"<span style='font-size:0.85em'>{safe}</span>"
 
 
 def _limits(arm: robots.Robot) -> tuple[np.ndarray, np.ndarray]:
