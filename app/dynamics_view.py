@@ -85,27 +85,43 @@ def _instructor_job(D: str, V: str, q: str, values: str) -> "dyn_model.Derivatio
         return exc
 
 
-_MODELS: "OrderedDict[tuple, dyn_model.DerivationModel | InputError]" = OrderedDict()
-"""Derivations received from the workers, shared by every tab: (kind, *arguments) -> model."""
+_MODELS: "OrderedDict[tuple, Any]" = OrderedDict()
+"""Results received from the workers, shared by every tab: (kind, *arguments) -> model or HTML."""
 _MODELS_MAX = 64
 _MODELS_LOCK = threading.Lock()
+_IN_FLIGHT: dict[tuple, threading.Lock] = {}
+"""One lock per key being computed: tabs asking for the same derivation at once wait for one worker
+call instead of each starting its own (a class opening the Dynamics tab together)."""
 
 
 def _derived(session: "Session", key: tuple, *, progress_text: str | None = None):
-    """The derivation for ``key`` = ("robot", arm) | ("drive", drive key) | ("instructor", D, V, q, values):
-    from the shared cache, else computed in a worker (blocking: call from a background job)."""
+    """The result for ``key`` = ("robot", arm) | ("drive", drive key) | ("instructor", D, V, q, values)
+    | ("drives_html",): from the shared cache, else computed once in a worker (blocking: call it
+    from a ``run_in_background(..., waits=True)`` job)."""
     with _MODELS_LOCK:
         if key in _MODELS:
             _MODELS.move_to_end(key)
             return _MODELS[key]
-    kind, *args = key
-    fn = {"robot": dyn_model.robot_model, "drive": _drive_model, "instructor": _instructor_job}[kind]
-    model = session.call_worker(fn, *args, timeout_s=DERIVE_TIMEOUT_S, progress_text=progress_text)
-    with _MODELS_LOCK:
-        _MODELS[key] = model
-        while len(_MODELS) > _MODELS_MAX:
-            _MODELS.popitem(last=False)
-    return model
+        computing = _IN_FLIGHT.setdefault(key, threading.Lock())
+    with computing:
+        with _MODELS_LOCK:
+            if key in _MODELS:  # another tab computed it while this one waited
+                return _MODELS[key]
+        kind, *args = key
+        fn = {"robot": dyn_model.robot_model, "drive": _drive_model, "instructor": _instructor_job,
+              "drives_html": _drives_html}[kind]
+        try:
+            result = session.call_worker(fn, *args, timeout_s=DERIVE_TIMEOUT_S, progress_text=progress_text)
+        except BaseException:
+            with _MODELS_LOCK:
+                _IN_FLIGHT.pop(key, None)
+            raise
+        with _MODELS_LOCK:  # stored and released together: a later tab finds one or the other
+            _MODELS[key] = result
+            _IN_FLIGHT.pop(key, None)
+            while len(_MODELS) > _MODELS_MAX:
+                _MODELS.popitem(last=False)
+        return result
 
 
 _SIM_MODELS: dict[tuple, dyn_sim.SimModel] = {}
@@ -603,16 +619,6 @@ def _robot_line(arm) -> str:
     return f"<div style='font-size:0.85em'><b>{html.escape(arm.title)}</b> — {html.escape(what)}.</div>"
 
 
-_DRIVES_HTML: list[str] = []
-
-
-def _drives_html_cached(session: "Session") -> str:
-    """``_drives_html()``, computed once per server in a worker (sympy), then shared by every tab."""
-    if not _DRIVES_HTML:
-        _DRIVES_HTML[:] = [session.call_worker(_drives_html, timeout_s=DERIVE_TIMEOUT_S)]
-    return _DRIVES_HTML[0]
-
-
 def _drives_html() -> str:
     """The three configurations: D(q) as MathML and what each buys."""
     import sympy as sp  # noqa: PLC0415
@@ -792,7 +798,7 @@ def build(session: "Session") -> DynamicsView:
     with lock:
         view.on_robot()
     # The drive panel's MathML is prepared in the background (sympy), so the tab opens at once.
-    session.run_in_background(lambda: _drives_html_cached(session),
+    session.run_in_background(lambda: _derived(session, ("drives_html",)),
                               on_done=lambda text: setattr(w["drives_html"], "content", text),
                               on_error=lambda exc: log.error("drive panel: %s", exc), waits=True)
     return view

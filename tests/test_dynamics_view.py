@@ -400,3 +400,28 @@ def test_view_on_a_live_session_derives_simulates_and_stops_when_the_tab_closes(
         loop.call_soon_threadsafe(loop.stop)
         thread.join(5)
         app.server.stop()
+
+
+def test_tabs_asking_for_the_same_derivation_at_once_share_one_worker_call(monkeypatch):
+    """A class opening the Dynamics tab together: one worker call per derivation, not one per tab."""
+    from app import dynamics_view
+
+    monkeypatch.setattr(dynamics_view, "_MODELS", type(dynamics_view._MODELS)())
+    calls = []
+
+    class FakeSession:
+        def call_worker(self, fn, *args, timeout_s, progress_text=None):
+            calls.append(fn.__name__)
+            time.sleep(0.3)
+            return f"result of {fn.__name__}"
+
+    results = []
+    threads = [threading.Thread(target=lambda: results.append(dynamics_view._derived(FakeSession(), ("drives_html",))))
+               for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(30)
+    assert results == ["result of _drives_html"] * 8
+    assert calls == ["_drives_html"]
+    assert dynamics_view._IN_FLIGHT == {}
