@@ -56,7 +56,6 @@ Threading: viser runs callbacks on a thread pool; every state change takes ``ses
 
 from __future__ import annotations
 
-import functools
 import logging
 import math
 import random
@@ -401,6 +400,8 @@ class Session:
         """See the module docstring (blocking; call it from a background job, never a callback)."""
         from robots.workers import WorkerFailed, WorkerTimeout  # noqa: PLC0415
 
+        from .dyn_model import InputError  # noqa: PLC0415  (raised in the worker, its message is for the user)
+
         t0 = time.monotonic()
         shown = [0]
 
@@ -417,7 +418,7 @@ class Session:
         except WorkerTimeout:
             raise TimeoutError(f"stopped after the time limit of {timeout_s:g} s") from None
         except WorkerFailed as exc:
-            for cls in _USER_ERRORS():
+            for cls in (InputError, ValueError):
                 if exc.remote_type == cls.__name__:
                     raise cls(str(exc)) from None
             raise
@@ -747,14 +748,6 @@ def singular_highlight(arm: robots.Robot, kind: str) -> tuple[list[int], list[in
     if kind == "shoulder":
         return joints, [0]
     return joints, [j - 1 for j in joints]
-
-
-@functools.lru_cache(maxsize=None)
-def _USER_ERRORS() -> tuple[type[Exception], ...]:
-    """Exception classes that come back from a worker as themselves (their message is for the user)."""
-    from .dyn_model import InputError  # noqa: PLC0415
-
-    return (InputError, ValueError)
 
 
 def _limits(arm: robots.Robot) -> tuple[np.ndarray, np.ndarray]:

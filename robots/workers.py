@@ -177,12 +177,12 @@ class WorkerPool:
 
     def _acquire(self, deadline: float, cancelled) -> subprocess.Popen | None:
         """An idle worker, or None (the caller starts one); waits while all workers are busy."""
-        with self._cond:
-            while True:
+        while True:
+            if cancelled is not None and cancelled():  # the caller's code: never under the pool's lock
+                raise WorkerCancelled("cancelled while waiting for a worker")
+            with self._cond:
                 if self._closed:
                     raise WorkerCancelled("the worker pool is closed")
-                if cancelled is not None and cancelled():
-                    raise WorkerCancelled("cancelled while waiting for a worker")
                 if self._idle:
                     self._busy += 1
                     return self._idle.pop()
