@@ -39,10 +39,7 @@ def _presenter_run(module: str) -> dict:
 
     async def scenario(app) -> dict:
         pid = app.process.pid
-        async with wire_load.TimedClient.connect(app.url) as warm:
-            await wire_load.wait_sliders(warm, 6, timeout=120.0)
-        await asyncio.sleep(3.0)
-        idle = wire_load.rss_mb(pid)
+        idle = await wire_load.warm_rss_mb(app, settle_s=3.0, timeout=120.0)
         async with contextlib.AsyncExitStack() as stack:
             t0 = time.perf_counter()
             clients = await wire_load.connect_many(stack, app.url, CLIENTS + 1)

@@ -86,10 +86,7 @@ def test_per_tab_classroom_every_tab_moves_its_own_arm_while_one_derives_and_mem
 
     async def scenario(app) -> dict:
         pid = app.process.pid
-        async with wire_load.TimedClient.connect(app.url) as warm:
-            await wire_load.wait_sliders(warm, 6, timeout=60.0)
-        await asyncio.sleep(1.0)
-        baseline = wire_load.rss_mb(pid)
+        baseline = await wire_load.warm_rss_mb(app, settle_s=1.0)
         async with contextlib.AsyncExitStack() as stack:
             clients = await wire_load.connect_many(stack, app.url, CLASS_SIZE)
             result = await wire_load.per_tab_classroom(app.url, clients=clients, rate_hz=10.0, updates=20,

@@ -37,6 +37,7 @@ __all__ = [
     "percentile",
     "presenter_classroom",
     "rss_mb",
+    "warm_rss_mb",
     "slider_by_prefix",
     "wait_sliders",
     "tracebacks",
@@ -106,6 +107,15 @@ def slider_by_prefix(client: WireClient, prefix: str) -> str:
 async def wait_sliders(client: WireClient, count: int, *, timeout: float = 30.0) -> None:
     """Wait until the tab's GUI is built: ``count`` joint sliders are live."""
     await client.wait_until(lambda c: len(c.elements("GuiSliderMessage")) >= count, timeout=timeout)
+
+
+async def warm_rss_mb(app, *, sliders: int = 6, settle_s: float = 1.0, timeout: float = 60.0) -> float:
+    """The server's RSS (MB) with no tab connected but everything loaded: one tab connects (the
+    meshes and views load on first use), leaves, and ``settle_s`` later the RSS is read."""
+    async with TimedClient.connect(app.url) as warm:
+        await wait_sliders(warm, sliders, timeout=timeout)
+    await asyncio.sleep(settle_s)
+    return rss_mb(app.process.pid)
 
 
 async def connect_many(stack: contextlib.AsyncExitStack, url: str, n: int, *, batch: int = 10,
