@@ -86,6 +86,7 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 import numpy as np
 
 import robots
+from lessons.model import Overlays
 from robots.singularity import highlight as singular_highlight
 
 from .jobs import Jobs
@@ -157,17 +158,6 @@ class Pose:
                 out.append((key, quat_wxyz(Ti), (key[3], key[7], key[11])))
             return tuple(out)
         return self.cached("frame_poses", compute)
-
-
-@dataclass(frozen=True)
-class Overlays:
-    """What of the arm's drawing is shown."""
-
-    frames: bool = True
-    labels: bool = True
-    meshes: bool = True
-    dh_row: int | None = None
-    """1..N: d_i and a_i of this DH row drawn on the arm; None: none."""
 
 
 class Session:

@@ -21,13 +21,17 @@ Importing this module imports sympy (the symbolic half); numeric code should imp
 :mod:`robots.rigid_body` directly.  Indices are 0-based in Python (``eom.christoffel[i][j][k]``)
 and 1-based in the printed formulas.
 
->>> import sympy as sp
->>> q1, q2 = sp.symbols("q1 q2", real=True)
->>> eom = euler_lagrange(sp.Matrix([[2 + sp.cos(q2), 1], [1, 1]]), 0, [q1, q2])
->>> eom.qd, eom.christoffel[0][0][1]
-((qd1, qd2), sin(q2)/2)
->>> eom.tau[1]
-qd1**2*sin(q2)/2 + qdd1 + qdd2
+The façade's own example goes through both halves, from a robot file to the numbers at a pose
+(the :func:`euler_lagrange` example is in :mod:`robots.lagrange`):
+
+>>> import robots
+>>> arm = robots.load("planar2r")
+>>> d = derive(arm)                        # symbolic, every step
+>>> d.D[1, 1]
+I2 + lc2**2*m2
+>>> at = {x: arm.parameters[x.name] for x in d.D[1, 1].free_symbols}
+>>> round(float(d.D[1, 1].subs(at)), 7), round(float(numeric_dynamics(arm).D([0, 0])[1, 1]), 7)
+(0.1706667, 0.1706667)
 """
 
 from __future__ import annotations

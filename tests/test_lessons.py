@@ -21,13 +21,6 @@ from lessons.exercises import check_exercise, check_pose, expected_answer, ghost
 from lessons.render import to_html
 
 
-@pytest.fixture(scope="module")
-def library():
-    lib = load_library(compute=True)
-    assert lib.errors == ()
-    return lib
-
-
 def S(names):
     return sp.symbols(names, real=True)
 

@@ -12,15 +12,8 @@ import pytest
 import sympy as sp
 
 import robots
-from lessons import load_library, load_lessons
+from lessons import load_lessons
 from lessons.exercises import check_exercise, expected_answer
-
-
-@pytest.fixture(scope="module")
-def ex():
-    lib = load_library(compute=True)
-    assert lib.errors == ()
-    return lib.exercises
 
 
 def value(ex, eid):

@@ -12,17 +12,10 @@ import pytest
 import sympy as sp
 
 import robots
-from lessons import load_library, load_lessons
+from lessons import load_lessons
 from lessons.exercises import check_exercise, expected_answer
 from robots import symbolic
 from robots.ik import analytic
-
-
-@pytest.fixture(scope="module")
-def ex():
-    lib = load_library(compute=True)
-    assert lib.errors == ()
-    return lib.exercises
 
 
 def value(ex, eid):

@@ -20,26 +20,27 @@ import robots
 from robots import symbolic
 
 
-def rx(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
+NUMERIC = (math.cos, math.sin, lambda rows: np.array(rows, dtype=float))
+SYMBOLIC = (sp.cos, sp.sin, sp.Matrix)
+"""(cos, sin, matrix) of the elementary transforms below: plain floats, or sympy for the by-hand A_i."""
 
 
-def rz(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+def rx(a, kind=NUMERIC):
+    cos, sin, matrix = kind
+    return matrix([[1, 0, 0, 0], [0, cos(a), -sin(a), 0], [0, sin(a), cos(a), 0], [0, 0, 0, 1]])
 
 
-def tx(a):
-    T = np.eye(4)
-    T[0, 3] = a
-    return T
+def rz(a, kind=NUMERIC):
+    cos, sin, matrix = kind
+    return matrix([[cos(a), -sin(a), 0, 0], [sin(a), cos(a), 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
 
 
-def tz(d):
-    T = np.eye(4)
-    T[2, 3] = d
-    return T
+def tx(a, kind=NUMERIC):
+    return kind[2]([[1, 0, 0, a], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+
+
+def tz(d, kind=NUMERIC):
+    return kind[2]([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, d], [0, 0, 0, 1]])
 
 
 PUMA_CRAIG = textwrap.dedent('''
@@ -192,7 +193,7 @@ def test_symbolic_a_matrices_follow_the_convention(craig):
     A = symbolic.dh_matrices(craig)
     th, d, a, al = sp.symbols("theta d a alpha")
     general = symbolic.dh_matrix(th, d, a, al, "modified")
-    by_hand = sp.Matrix(rx_s(al) * tx_s(a) * rz_s(th) * tz_s(d))
+    by_hand = rx(al, SYMBOLIC) * tx(a, SYMBOLIC) * rz(th, SYMBOLIC) * tz(d, SYMBOLIC)
     assert sp.simplify(general - by_hand) == sp.zeros(4, 4)
     q = symbolic.joint_symbols(craig)
     values = dict(zip(q, [0.3, -0.2, 0.5, 1.1, -0.7, 0.4]))
@@ -206,26 +207,6 @@ def test_symbolic_a_matrices_follow_the_convention(craig):
     assert sp.simplify(det**2 - symbolic.det_jacobian(puma).subs(
         {a_: b_ for a_, b_ in zip(symbolic.joint_symbols(puma), q)}).subs(
         {symbolic.parameter_symbols(puma)[k]: symbolic.parameter_symbols(craig)[k] for k in ("a2", "a3", "d3", "d4")}) ** 2) == 0
-
-
-def rx_s(a):
-    return sp.Matrix([[1, 0, 0, 0], [0, sp.cos(a), -sp.sin(a), 0], [0, sp.sin(a), sp.cos(a), 0], [0, 0, 0, 1]])
-
-
-def rz_s(a):
-    return sp.Matrix([[sp.cos(a), -sp.sin(a), 0, 0], [sp.sin(a), sp.cos(a), 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
-
-
-def tx_s(a):
-    M = sp.eye(4)
-    M[0, 3] = a
-    return M
-
-
-def tz_s(d):
-    M = sp.eye(4)
-    M[2, 3] = d
-    return M
 
 
 def test_bad_convention_is_refused(tmp_path):
