@@ -7,8 +7,11 @@
   tab **and** overall.  After ``free_tries`` (5) wrong tries a tab must wait a delay that doubles
   with every further wrong try (1 s, 2 s, 4 s ... capped at 60 s); many tabs guessing together
   hit the overall limit (after 20 wrong tries in all, the same growing delay for everyone).  A
-  check attempted before its delay is over is **refused without being evaluated**, so a script
-  gains nothing by trying faster.  Guessing is logged as a warning in the terminal.
+  check attempted before its delay is over is **refused without being evaluated**, and it starts
+  the tab's delay again: a tab is checked only after it kept quiet for the delay, so a script
+  gains nothing by trying faster, and twenty guesses in a second never get a 21st checked however
+  the twenty were spaced (the overall delay does not restart, so nobody can lock the presenter out
+  by guessing).  Guessing is logged as a warning in the terminal.
 
 The clock is injected (``clock=time.monotonic`` by default), so tests need no sleeping:
 
@@ -147,6 +150,9 @@ class PresenterGate:
             now = self._clock()
             wait = self._wait(tab, now)
             if wait > 0:
+                count, _last = self._tab_state(tab, now)
+                if count:  # guessing on while refused: the tab's wait starts again from this try
+                    self._tabs[tab] = (count, now)
                 last = self._refused_logged.get(tab)
                 if last is None or now - last >= 1.0:
                     self._refused_logged[tab] = now

@@ -93,6 +93,8 @@ def test_after_five_wrong_tries_a_growing_delay_and_early_tries_are_not_evaluate
     clock.now += 7.9
     assert gate.check("tab", TOKEN).refused
     clock.now += 0.1
+    assert gate.check("tab", TOKEN).refused  # the early try started the 8 s wait again
+    clock.now += 8.0
     assert gate.check("tab", TOKEN).accepted
     assert gate.retry_after("tab") == 0  # the right token resets the tab's count
 
@@ -107,6 +109,24 @@ def test_twenty_wrong_guesses_in_a_second_do_not_get_a_21st_checked(clock):
     clock.now += 0.01
     r = gate.check("tab", TOKEN)
     assert r.refused and not r.accepted
+
+
+def test_a_tab_that_keeps_guessing_faster_than_its_delay_is_never_checked(clock):
+    gate = PresenterGate(TOKEN, clock=clock)
+    evaluated = []
+    real = gate.matches
+    gate.matches = lambda text: evaluated.append(text) or real(text)
+    for k in range(5):
+        gate.check("tab", f"WRONG{k}xyz")
+    for gap in (0.9, 0.99, 0.5, 0.9, 0.9, 0.9):  # never a full second of quiet: more than the 1 s in all
+        clock.now += gap
+        assert gate.check("tab", "WRONGAGAIN").refused
+    clock.now += 0.9
+    assert gate.check("tab", TOKEN).refused and len(evaluated) == 5
+    clock.now += 1.0  # quiet for the delay: checked
+    assert gate.check("tab", TOKEN).accepted
+    # other tabs are not held up by one tab's guessing
+    assert not gate.check("other", "WRONGWRONG").refused
 
 
 def test_the_overall_limit_catches_many_tabs(clock):

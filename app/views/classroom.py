@@ -87,17 +87,25 @@ class ClassroomView(View):
         status line's background messages cannot overwrite it."""
         self.follow = gui.add_checkbox("Follow the presenter", True, order=ORDER["robot"] + 0.6,
                                        hint="Untick to work alone; tick to come back to the presenter's lesson and arm")
-        self.token.on_update(g(lambda _e: self._typed()))
+        self.token.on_update(self._typed_in_order)
         self.follow.on_update(g(lambda _e: self._follow_switched()))
         session.on_role(self.show_role)
         session.on_shared("ask", self.show_question)
         session.on_close(lambda _s: self._stop.set())
 
     # ------------------------------------------------------------------ token and follow switch
-    def _typed(self) -> None:
+    async def _typed_in_order(self, _event) -> None:
+        """The token field changed.  A coroutine, so viser runs it on its event loop right after it
+        stored this message's value, in message order: here ``self.token.value`` is the text this very
+        message carried.  A plain callback runs later on viser's thread pool and reads whatever the
+        field holds by then: twenty quick tries were checked as a few repeated texts, and when the
+        server was busy, as the last one (the right token counted against none of the wrong ones).
+        The check itself runs on one ordered thread (:func:`_token_thread`), off the event loop."""
         text = self.token.value
-        if not text:
-            return
+        if text:
+            _token_thread().submit(self.session.guard(self._typed), text)
+
+    def _typed(self, text: str) -> None:
         attempt = self.session.app.try_presenter(self.session, text)
         if attempt is not None and not attempt.accepted:
             self.token_note.content = ("<div style='font-size:0.8em;color:#b42318;padding:0 9px'>"
@@ -398,6 +406,15 @@ def overview_html(o, tabs: int, following: int, alone: int, *, title: str = "") 
         f"<th>right</th><th align='left'>most frequent mistakes</th></tr>{rows}</table>"
         + (f"<p style='margin:8px 0 2px'><b>Per student</b> (solved)</p><table>{students}</table>" if students
            else "<p><small>No answers yet.</small></p>"))
+
+
+@lru_cache(maxsize=1)
+def _token_thread():
+    """One thread for every tab's token tries: they are checked (and rate limited) in the order
+    they arrived (``concurrent.futures``: idle when nobody types)."""
+    from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415
+
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="app-token")
 
 
 @lru_cache(maxsize=1)

@@ -191,21 +191,36 @@ def test_an_edited_course_lesson_appears_without_restart_and_a_broken_edit_keeps
     edit(lesson, "robot = 7", 'robot = "my_scara"')
 
 
-@pytest.mark.xfail(strict=False, reason="quarantined: failed once in a fresh-clone CI run, passes alone; the wire-level rate-limit test covers the limit")
+GUESS_IN_PAGE = """async ([label, texts, gapMs]) => {
+    const row = [...document.querySelectorAll('label')].find(l => l.textContent.trim() === label)
+        .closest('.mantine-Flex-root');
+    const input = row.querySelector('input');
+    const setValue = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;
+    const start = performance.now();
+    for (const text of texts) {   // what typing does: React sees an input event with the new text
+        setValue.call(input, text);
+        input.dispatchEvent(new Event('input', {bubbles: true}));
+        await new Promise(resolve => setTimeout(resolve, gapMs));
+    }
+    return performance.now() - start;
+}"""
+"""Type ``texts`` into the field labelled ``label``, one every ``gapMs`` (viser's client sends a field's
+changes at most every 50 ms: each text leaves the page as its own try).  In the page, because
+Playwright's own fill + press take a round trip each, seconds on a loaded machine."""
+
+
 def test_twenty_wrong_guesses_in_a_second_do_not_get_the_21st_checked(new_page):
     with app_process.running_app(presenter=True, robot="planar2r") as app:
         page = new_page()
         open_app(page, app.url, sliders=2)
-        box = token_input(page)
-        for i in range(20):
-            box.fill(f"WRONG{i:03d}XY", timeout=TIMEOUT_MS)
-            box.press("Enter", timeout=TIMEOUT_MS)
-        box.fill(app.token, timeout=TIMEOUT_MS)
-        box.press("Enter", timeout=TIMEOUT_MS)
+        wrong = [f"WRONG{i:03d}XY" for i in range(20)]
+        page.evaluate(GUESS_IN_PAGE, ["Presenter token", [*wrong, app.token], 50])
         wait_text(page, "Too many wrong tokens")
         assert "You are the presenter" not in page_text(page)
-        assert token_input(page).is_visible()  # not accepted: the field is still there
-        assert "someone is guessing" in app.log() or "wrong tries" in app.log()
+        assert token_input(page).is_visible()  # not accepted: the field is still there, masked
+        assert token_input(page).input_value() == app.token  # (the right token was what it sent last)
+        log = app.log()
+        assert "someone is guessing" in log and "5 wrong tries from tab" in log, log
 
 
 def _open_dropdown(page, label: str):
