@@ -18,6 +18,11 @@ A follower's tab shows an asked exercise in a floating window "Question from the
 loop and recorded in the student's progress file with the checker's diagnosis; the presenter's
 overview counts them (``App.progress_changed``).  What follows the presenter (lesson, step,
 overlays, pose, the question) travels through the core (:meth:`app.presenter.Presenter.share`).
+
+The notebook tab follows too (shared as ``"tab"``, the tab's title): viser cannot select a tab from
+the server nor tell it which tab was clicked, so the presenter's page reports its selected tab into
+a hidden text field and a follower's page selects the tab itself, both by the scripts of
+:mod:`app.notebook_js` (the one place that knows viser's page).  A tab working alone keeps its own.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
+from ..notebook_js import hidden_field_css, report_tab_html, select_tab_html
 from ..session import ORDER, Session
 from ..viser_internals import gui_uuid
 from . import View
@@ -37,6 +43,10 @@ __all__ = ["ClassroomView", "Question", "overview_html"]
 
 log = logging.getLogger("app.classroom")
 
+NOTEBOOK_ANCHOR = "Lesson"
+"""A tab title of the notebook (the Lesson view's tab comes first): how the page scripts find its strip."""
+PRESENTER_ONLY_TABS = ("Class",)
+"""Notebook tabs that only the presenter has: a follower keeps its tab when the presenter opens one."""
 REFRESH_S = 1.0
 """How often the presenter's overview is recomputed (only sent when it changed)."""
 MASK_CSS = ("<style>.mantine-Flex-root:has(> div > p > label[for=\"{uuid}\"]) input"
@@ -73,6 +83,8 @@ class ClassroomView(View):
         self.question: Question | None = None
         self._stop = threading.Event()
         self._shown_html = ""
+        self.tab_field = self.tab_hide = self.tab_report = self.tab_select = None
+        self._tab_requests = 0
         if not session.app.presenter_mode:
             return
         gui, g = session.gui, session.guard
@@ -87,10 +99,13 @@ class ClassroomView(View):
         status line's background messages cannot overwrite it."""
         self.follow = gui.add_checkbox("Follow the presenter", True, order=ORDER["robot"] + 0.6,
                                        hint="Untick to work alone; tick to come back to the presenter's lesson and arm")
+        self.tab_select = gui.add_html("", order=ORDER["robot"] + 0.61)
+        """A follower's page script that selects the presenter's notebook tab (app.notebook_js)."""
         self.token.on_update(self._typed_in_order)
         self.follow.on_update(g(lambda _e: self._follow_switched()))
         session.on_role(self.show_role)
         session.on_shared("ask", self.show_question)
+        session.on_shared("tab", self.show_tab)
         session.on_close(lambda _s: self._stop.set())
 
     # ------------------------------------------------------------------ token and follow switch
@@ -134,6 +149,8 @@ class ClassroomView(View):
         if presenting:
             self.token_note.content = ""
         self.follow.visible = not presenting
+        if presenting:
+            self._report_tab()
         if presenting and self.class_tab is None:
             self._build_class_tab()
             self.close_question()
@@ -141,6 +158,36 @@ class ClassroomView(View):
             self._remove_class_tab()
         if not presenting and session.follower and not self.follow.value:
             self.follow.value = True  # another tab took over: this one follows again
+
+    # ------------------------------------------------------------------ the notebook tab follows
+    def _report_tab(self) -> None:
+        """This tab presents: its page reports the notebook tab it shows (into a hidden field) and
+        the server shares it; built the first time the tab presents, kept for the tab's life."""
+        s = self.session
+        if self.tab_field is None:
+            gui = s.gui
+            self.tab_field = gui.add_text("Notebook tab shown", "", order=ORDER["other"] + 90)
+            uuid = gui_uuid(self.tab_field)
+            if uuid is None:
+                log.warning("viser changed: the presenter's notebook tab is not followed")
+                self.tab_field.visible = False
+                return
+            self.tab_hide = gui.add_html(hidden_field_css(uuid), order=ORDER["other"] + 90.1)
+            self.tab_report = gui.add_html(report_tab_html(uuid, NOTEBOOK_ANCHOR), order=ORDER["other"] + 90.2)
+            self.tab_field.on_update(s.guard(lambda _e: self._tab_reported()))
+        self._tab_reported()  # (a tab presenting again: its page shows the tab it last reported)
+
+    def _tab_reported(self) -> None:
+        title = self.tab_field.value if self.tab_field is not None else ""
+        if title:
+            self.session.share("tab", title)  # (no-op unless this tab presents)
+
+    def show_tab(self, session: Session, title: str) -> None:
+        """A follower: show the presenter's notebook tab ``title`` (a page script selects it)."""
+        if session.presenting or not session.follower or not title or title in PRESENTER_ONLY_TABS:
+            return
+        self._tab_requests += 1
+        self.tab_select.content = select_tab_html(title, self._tab_requests, NOTEBOOK_ANCHOR)
 
     # ------------------------------------------------------------------ the presenter's Class tab
     def _build_class_tab(self) -> None:
@@ -374,7 +421,8 @@ class ClassroomView(View):
         self.close_question()
         if self.class_tab is not None:
             self._remove_class_tab()
-        for h in (self.token, getattr(self, "mask", None), getattr(self, "token_note", None), self.follow):
+        for h in (self.token, getattr(self, "mask", None), getattr(self, "token_note", None), self.follow,
+                  self.tab_select, self.tab_field, self.tab_hide, self.tab_report):
             if h is not None:
                 h.remove()
         super().remove()

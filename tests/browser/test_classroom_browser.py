@@ -163,6 +163,63 @@ def test_the_presenter_leads_two_followers_who_can_step_away_and_come_back(class
     _screenshots([presenter, *followers], "lead")
 
 
+SHOWN = """(text) => {
+    // the element whose own text is exactly ``text`` (a button, a label) lies in the viewport, has a
+    // size, and is what a person sees at its centre (not covered, not on a hidden tab's pane)
+    const els = [...document.querySelectorAll('button, label, b, p, span')].filter(e => e.innerText && e.innerText.trim() === text);
+    return els.some(e => { const r = e.getBoundingClientRect();
+        if (r.width <= 0 || r.height <= 0 || r.top < 0 || r.left < 0 || r.bottom > innerHeight || r.right > innerWidth) return false;
+        const hit = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2);
+        return hit !== null && (hit === e || e.contains(hit) || hit.contains(e)); });
+}"""
+"""JavaScript: whether a person sees the element whose text is ``text``."""
+
+TAB_CONTENT = {"Lesson": "Show this step in 3D", "Derivation": "Derive", "Matrices": "Matrix Aᵢ"}
+"""A notebook tab -> something near the top of its content."""
+
+
+def shows(page, tab: str) -> bool:
+    return page.evaluate(SHOWN, TAB_CONTENT[tab])
+
+
+def wait_shows(page, tab: str) -> float:
+    """Wait until the page shows ``tab``'s content (and the tab is the selected one); returns the
+    seconds it took (printed for a person, never asserted: speed lives in benchmarks)."""
+    import time  # noqa: PLC0415
+
+    start = time.monotonic()
+    page.wait_for_function(f"([t, text]) => ({SHOWN})(text) && [...document.querySelectorAll('[role=tab]')]"
+                           ".some(e => e.title === t && e.getAttribute('aria-selected') === 'true')",
+                           arg=[tab, TAB_CONTENT[tab]], timeout=TIMEOUT_MS)
+    return time.monotonic() - start
+
+
+def test_followers_show_the_presenters_notebook_tab_and_one_working_alone_keeps_its_own(class_app, new_page):
+    presenter = new_page(width=1600, height=1000)
+    open_app(presenter, class_app.url, sliders=4)
+    become_presenter(presenter, class_app.token)
+    followers = [new_page(width=1280, height=720), new_page(width=1280, height=720)]
+    for f in followers:
+        open_app(f, class_app.url, sliders=4)
+        wait_text(f, "Following the presenter")
+        wait_shows(f, "Lesson")
+    open_tab(presenter, "Derivation")
+    took = [wait_shows(f, "Derivation") for f in followers]   # both show the Derivation tab's content
+    assert not shows(followers[0], "Lesson")
+    # one student works alone: the presenter's next tab does not reach it
+    alone, other = followers[1], followers[0]
+    work_alone(alone)
+    open_tab(presenter, "Matrices")
+    took.append(wait_shows(other, "Matrices"))
+    alone.wait_for_timeout(1500)  # (what reached the other follower has had time to reach this one)
+    assert shows(alone, "Derivation") and not shows(alone, "Matrices")
+    # following again brings the presenter's tab back with the rest of its state
+    alone.get_by_label("Follow the presenter").first.check(force=True, timeout=TIMEOUT_MS)
+    took.append(wait_shows(alone, "Matrices"))
+    print(f"followers showed the presenter's tab after {', '.join(f'{t:.1f}' for t in took)} s (waits, not asserted)")
+    _screenshots([presenter, *followers], "tab")
+
+
 def test_an_edited_course_lesson_appears_without_restart_and_a_broken_edit_keeps_it(class_app, course_dir,
                                                                                        new_page):
     presenter = new_page(width=1600, height=1000)
