@@ -210,3 +210,40 @@ def _row(client, exercise: str) -> tuple[int, int] | None:
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+def test_the_presenters_notebook_tab_reaches_following_tabs_only():
+    """What the page scripts of app/notebook_js.py exchange, over the wire: the presenter's page
+    writes the tab it shows into its hidden field; every following tab is sent the script that
+    selects that tab, a tab working alone is sent nothing, and it gets the presenter's tab back when
+    it follows again.  (tests/browser/test_classroom_browser.py runs the scripts in Chromium.)"""
+    from app.notebook_js import select_tab_html
+
+    def asked_for(client, title: str, start: int) -> bool:
+        marker = select_tab_html(title, 1).split("onerror=", 1)[1].split("let tries", 1)[0]  # the request's title
+        return said(client, marker, start)
+
+    with running_app(presenter=True, robot="planar2r") as app:
+        async def scenario():
+            async with contextlib.AsyncExitStack() as stack:
+                presenter, follower, alone = await wire_load.connect_many(stack, app.url, 3, sliders=2)
+                await until(lambda: all(built(c) for c in (presenter, follower, alone)), what="tabs built")
+                await presenter.set_value(presenter.uuid_of("Presenter token"), app.token)
+                await until(lambda: said(presenter, "You are the presenter"), what="token accepted")
+                field = presenter.uuid_of("Notebook tab shown")  # (hidden in the page by CSS, not by viser)
+                assert not any(m["props"].get("label") == "Notebook tab shown" for m in follower.elements())
+                await alone.set_value(alone.uuid_of("Follow the presenter"), False)
+                await until(lambda: said(alone, "Working alone"), what="working alone")
+                start = [len(c.messages) for c in (follower, alone)]
+                await presenter.set_value(field, "Derivation")   # what the presenter's page script does
+                await until(lambda: asked_for(follower, "Derivation", start[0]), what="follower asked to show Derivation")
+                await asyncio.sleep(1.0)  # (what reached the follower has had time to reach the other tab)
+                assert not asked_for(alone, "Derivation", start[1])
+                await presenter.set_value(field, "Class")        # the presenter's own tab: followers keep theirs
+                await presenter.set_value(field, "Matrices")
+                await until(lambda: asked_for(follower, "Matrices", start[0]), what="follower asked to show Matrices")
+                assert not asked_for(follower, "Class", start[0])
+                await alone.set_value(alone.uuid_of("Follow the presenter"), True)
+                await until(lambda: asked_for(alone, "Matrices", start[1]), what="the returning tab asked to show Matrices")
+
+        asyncio.run(scenario())
