@@ -32,7 +32,7 @@ import numpy as np
 import robots
 
 from .session import THROTTLE_S, Pose
-from .viser_internals import server_stopped
+from .viser_internals import one_wake, server_stopped
 
 if TYPE_CHECKING:  # pragma: no cover
     from .server import App
@@ -41,6 +41,9 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["Presenter"]
 
 log = logging.getLogger("app")
+
+SLOW_GROUP = 20
+"""The slow pass (matrices, numbers) is sent to this many followers at a time (one event-loop wake each)."""
 
 
 class Presenter:
@@ -57,8 +60,8 @@ class Presenter:
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop = threading.Event()
-        self._shared: Pose | None = None
-        self._shared_src: np.ndarray | None = None
+        self._pose: Pose | None = None
+        """The presenter's newest Pose (shared with the followers as it is)."""
         self._last_slow = 0.0
         self._slow_cursor = 0
         self._state: dict[str, object] = {}
@@ -89,6 +92,7 @@ class Presenter:
             self.session = session
             self.robot = session.robot
             self.q = session.q
+            self._pose = session.pose
             self._state = {}  # the new presenter's views share their own state (on_role)
         session.set_follower(False, notify=True)
         session.status("You are the presenter: every other tab follows your lesson, step, overlays and pose.")
@@ -128,8 +132,7 @@ class Presenter:
         if self.session is None:
             return
         session.set_robot(robot)
-        if q is not None and len(q) == session.robot.n:
-            session.adopt_pose(q)
+        self._adopt(session, q)
         for key, value in self.shared().items():
             session.receive(key, value)
         self._wake.set()  # the broadcaster draws the pose (the tab's own moves reset what it had drawn)
@@ -144,17 +147,18 @@ class Presenter:
             if self.session is session:
                 self.session = None
 
-    def pose_changed(self, session: "Session", q: np.ndarray) -> None:
-        """Cheap (runs in the presenter's slider callback): store the pose, wake the broadcaster."""
+    def pose_changed(self, session: "Session", pose: Pose) -> None:
+        """Cheap (runs in the presenter's slider callback, under the presenter tab's lock): store the
+        presenter's ``pose`` (its own :class:`Pose`, computed once) and wake the broadcaster, which
+        hands that same object to every follower (``Session.follow``).  Nothing here is done per
+        follower: computing a Pose for each (~40 us) and taking each follower's lock, which the
+        broadcaster holds while it draws that follower, made the presenter's own moves queue up."""
         if session is not self.session:
             return
-        q = q.copy()
         with self._lock:
-            self.robot = arm = session.robot
-            self.q = q
-        for s in self._followers():  # their q reads the new pose at once; the broadcaster draws it
-            if s.robot is arm:
-                s.adopt_pose(q)
+            self.robot = pose.arm
+            self.q = pose.q.copy()
+            self._pose = pose
         self._wake.set()
 
     def robot_changed(self, session: "Session") -> None:
@@ -163,6 +167,7 @@ class Presenter:
         with self._lock:
             self.robot = session.robot
             self.q = session.q
+            self._pose = session.pose
         self._switch_followers()
         self._wake.set()
 
@@ -171,13 +176,20 @@ class Presenter:
         """The tabs that follow (built, open, not the presenter)."""
         return [s for s in self.app.open_sessions() if s is not self.session and s.follower and s.ready]
 
+    def _adopt(self, s: "Session", q: np.ndarray | None) -> None:
+        """``s`` takes the presenter's pose at once: its Pose object when it shows the same robot."""
+        pose = self._pose
+        if pose is not None and pose.arm is s.robot and q is not None and np.array_equal(pose.q, q):
+            s.adopt_pose(pose)
+        elif q is not None and len(q) == s.robot.n:
+            s.adopt_pose(q)
+
     def _switch_followers(self) -> None:
         robot, q = self.snapshot()
         for s in self._followers():
             try:
                 s.set_robot(robot)  # no-op when it already shows it
-                if q is not None and len(q) == s.robot.n:
-                    s.adopt_pose(q)
+                self._adopt(s, q)
             except Exception as exc:  # noqa: BLE001
                 s.report(exc, "following the presenter")
 
@@ -208,29 +220,34 @@ class Presenter:
         arm = robot if isinstance(robot, robots.Robot) else robots.load(robot)
         if len(q) != arm.n:
             return True
-        if self._shared_src is not q or self._shared is None or self._shared.arm is not arm:
-            self._shared = Pose.compute(arm, q)
-            self._shared_src = q
-        shared = self._shared
-        for s in followers:
-            try:
-                if s.robot is not arm:
-                    s.set_robot(arm)  # a tab that joined during a robot switch
-                s.follow(shared)
-            except Exception as exc:  # noqa: BLE001
-                s.report(exc, "following the presenter")
+        with self._lock:
+            shared = self._pose
+            if shared is None or shared.arm is not arm or not np.array_equal(shared.q, q):
+                shared = self._pose = Pose.compute(arm, q)  # a take-over or robot switch: q without a Pose
+        with one_wake([s.client for s in followers]):  # viser's event loop is woken once, not per follower
+            for s in followers:
+                try:
+                    if s.robot is not arm:
+                        s.set_robot(arm)  # a tab that joined during a robot switch
+                    s.follow(shared)
+                except Exception as exc:  # noqa: BLE001
+                    s.report(exc, "following the presenter")
         if not slow:
             return False
         # Start where the last interrupted pass stopped, so that while the presenter keeps moving
         # every follower's matrices still refresh in turn.
         k = self._slow_cursor % len(followers)
-        for i, s in enumerate(followers[k:] + followers[:k]):
-            if self._wake.is_set():  # a newer pose: poses first, the rest of this pass later
-                self._slow_cursor = k + i
-                return False
-            try:
-                s.follow(shared, slow=True)
-            except Exception as exc:  # noqa: BLE001
-                s.report(exc, "following the presenter")
+        order = followers[k:] + followers[:k]
+        for start in range(0, len(order), SLOW_GROUP):
+            group = order[start:start + SLOW_GROUP]
+            with one_wake([s.client for s in group]):
+                for i, s in enumerate(group, start=start):
+                    if self._wake.is_set():  # a newer pose: poses first, the rest of this pass later
+                        self._slow_cursor = k + i
+                        return False
+                    try:
+                        s.follow(shared, slow=True)
+                    except Exception as exc:  # noqa: BLE001
+                        s.report(exc, "following the presenter")
         self._last_slow = time.monotonic()
         return True

@@ -30,13 +30,12 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-import numpy as np
 
 import robots
 from robots.workers import WorkerPool
 
 from .presenter import Presenter
-from .session import THROTTLE_S, Session
+from .session import THROTTLE_S, Pose, Session
 from .viser_internals import self_test, server_stopped
 from .views import VIEWS, load_view
 
@@ -281,9 +280,10 @@ class App:
         self.presenter_state.take_over(session)
         return attempt
 
-    def pose_changed(self, session: Session, q: np.ndarray) -> None:
+    def pose_changed(self, session: Session, pose: Pose) -> None:
+        """``session`` moved to ``pose`` (its :class:`~app.session.Pose`, computed once)."""
         if self.presenter_state is not None:
-            self.presenter_state.pose_changed(session, q)
+            self.presenter_state.pose_changed(session, pose)
 
     def robot_changed(self, session: Session) -> None:
         if self.presenter_state is not None:

@@ -352,11 +352,19 @@ class Session:
         """During ``on_pose`` handlers: the ``origin`` given to ``set_pose`` (None otherwise)."""
         return getattr(self, "_origin", None)
 
-    def adopt_pose(self, q: Sequence[float]) -> None:
-        """A follower: take the presenter's q at once (``session.q`` reads it); drawn by ``follow``."""
+    def adopt_pose(self, q: "Sequence[float] | Pose") -> None:
+        """A follower: take the presenter's pose at once (``session.q`` reads it); drawn by ``follow``.
+        ``q``: joint values, or the presenter's :class:`Pose` itself (same robot: shared, nothing
+        computed - the presenter's broadcaster hands one Pose to every follower)."""
         with self.lock:
-            if self._pose is not None and len(q) == self._pose.arm.n:
-                self._pose = Pose.compute(self._pose.arm, q)
+            current = self._pose
+            if current is None:
+                return
+            if isinstance(q, Pose):
+                if q.arm is current.arm:
+                    self._pose = q
+            elif len(q) == current.arm.n:
+                self._pose = Pose.compute(current.arm, q)
 
     def set_overlays(self, *, frames: bool | None = None, labels: bool | None = None,
                      meshes: bool | None = None, dh_row: int | None | bool = False) -> None:
@@ -537,7 +545,7 @@ class Session:
             else:
                 self.app.throttled_due(self)
         self._notify("pose")
-        self.app.pose_changed(self, pose.q)
+        self.app.pose_changed(self, pose)
 
     def _repaint_highlight(self) -> None:
         sc = self.robot_scene

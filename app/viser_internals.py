@@ -15,19 +15,26 @@ clearly whether the fast path is on:
 * :func:`cache_prop_hints` - viser evaluates the type hints of a handle's props class once per
   handle (``typing.get_type_hints``, a few hundred handles per UR5 tab: half the server's CPU to
   connect a tab); this caches them once per class (``AssignablePropsBase._prop_hints``).
+* :func:`one_wake` - groups the messages queued for many tabs (the presenter's broadcaster
+  drawing every follower) and wakes viser's event loop once for all of them, instead of once per
+  tab (each wake is a ``call_soon_threadsafe``: a write to the loop's self-pipe, ~10 % of the
+  server's samples with 200 followers): holds each tab's ``AsyncMessageBuffer.atomic_counter``
+  and releases them together.
 * :func:`server_stopped` - whether ``server.stop()`` ended viser's event-loop thread
   (``server._websock_server._server_thread``), so our own threads can end with it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import logging
 from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["FastPath", "cache_prop_hints", "gui_uuid", "self_test", "server_stopped", "set_node_pose", "share_mesh_arrays"]
+__all__ = ["FastPath", "cache_prop_hints", "gui_uuid", "one_wake", "self_test", "server_stopped", "set_node_pose",
+           "share_mesh_arrays"]
 
 log = logging.getLogger("app")
 
@@ -134,6 +141,63 @@ def cache_prop_hints() -> bool:
     return True
 
 
+def _message_buffer(client):
+    """The per-tab outgoing ``AsyncMessageBuffer`` of a viser ``ClientHandle`` (None if laid out differently)."""
+    get = getattr(getattr(client, "_websock_connection", None), "get_message_buffer", None)
+    buffer = get() if get is not None else None
+    ok = all(hasattr(buffer, name) for name in ("atomic_counter", "buffer_lock", "event_loop", "message_event"))
+    return buffer if ok else None
+
+
+def _buffer_layout_ok() -> bool:
+    """viser's per-tab message buffer has the fields :func:`one_wake` holds and releases."""
+    try:
+        from viser import _viser  # noqa: PLC0415
+        from viser.infra._async_message_buffer import AsyncMessageBuffer  # noqa: PLC0415
+    except ImportError:
+        return False
+    import dataclasses  # noqa: PLC0415
+
+    fields = {f.name for f in dataclasses.fields(AsyncMessageBuffer)}
+    return {"atomic_counter", "buffer_lock", "event_loop", "message_event"} <= fields \
+        and hasattr(_viser.ClientHandle, "atomic")
+
+
+@contextlib.contextmanager
+def one_wake(clients):
+    """``with one_wake(clients):`` every message queued inside for any of ``clients`` (viser
+    ``ClientHandle``s) waits, as in ``client.atomic()``, and at the end viser's event loop is woken
+    once for all of them.  Nested ``client.atomic()`` blocks inside are fine.  Falls back to one
+    ``client.atomic()`` per client on a viser laid out differently (same messages, one wake each)."""
+    buffers = [_message_buffer(c) for c in clients]
+    if any(b is None for b in buffers) or len({id(b.event_loop) for b in buffers}) > 1:
+        with contextlib.ExitStack() as stack:
+            for c in clients:
+                stack.enter_context(c.atomic())
+            yield
+        return
+    for b in buffers:
+        with b.buffer_lock:
+            b.atomic_counter += 1
+    try:
+        yield
+    finally:
+        ready = []
+        for b in buffers:
+            with b.buffer_lock:
+                b.atomic_counter -= 1
+                if b.atomic_counter == 0:
+                    ready.append(b)
+        if ready:
+            def wake_all() -> None:
+                for b in ready:
+                    b.message_event.set()
+            try:
+                ready[0].event_loop.call_soon_threadsafe(wake_all)
+            except RuntimeError:  # the event loop is closed (the server stopped): nothing to wake
+                pass
+
+
 def server_stopped(server) -> bool:
     """True once ``server.stop()`` ended viser's event-loop thread."""
     thread = getattr(getattr(server, "_websock_server", None), "_server_thread", None)
@@ -143,16 +207,16 @@ def server_stopped(server) -> bool:
 class FastPath:
     """The result of :func:`self_test`: which shortcuts work on this viser."""
 
-    def __init__(self, poses: bool, meshes: bool, stop_check: bool, hints: bool = False) -> None:
-        self.poses, self.meshes, self.stop_check, self.hints = poses, meshes, stop_check, hints
+    def __init__(self, poses: bool, meshes: bool, stop_check: bool, hints: bool = False, wakes: bool = False) -> None:
+        self.poses, self.meshes, self.stop_check, self.hints, self.wakes = poses, meshes, stop_check, hints, wakes
 
     @property
     def on(self) -> bool:
-        return self.poses and self.meshes and self.stop_check and self.hints
+        return self.poses and self.meshes and self.stop_check and self.hints and self.wakes
 
     def __repr__(self) -> str:
         return (f"FastPath(poses={self.poses}, meshes={self.meshes}, stop_check={self.stop_check}, "
-                f"hints={self.hints})")
+                f"hints={self.hints}, wakes={self.wakes})")
 
 
 def self_test(server) -> FastPath:
@@ -186,14 +250,17 @@ def self_test(server) -> FastPath:
     except Exception:  # noqa: BLE001 - a self-test must never stop the app
         log.debug("viser self-test failed", exc_info=True)
     stop_check = getattr(getattr(server, "_websock_server", None), "_server_thread", None) is not None
-    result = FastPath(poses, meshes, stop_check, hints)
+    wakes = _buffer_layout_ok()
+    result = FastPath(poses, meshes, stop_check, hints, wakes)
     if result.on:
-        log.info("viser %s: fast path on (node poses, shared meshes, stop check, type hints per class)",
+        log.info("viser %s: fast path on (node poses, shared meshes, stop check, type hints per class, one wake "
+                 "per broadcast)",
                  viser.__version__)
     else:
         off = [name for name, ok in (("node poses via _queue_scene_message", poses),
                                      ("shared mesh arrays", meshes), ("server stop check", stop_check),
-                                     ("type hints cached per props class", hints)) if not ok]
+                                     ("type hints cached per props class", hints),
+                                     ("one event-loop wake per broadcast", wakes)) if not ok]
         log.warning("viser %s: fast path OFF for %s - app/viser_internals.py falls back to the public API "
                     "(slower per update, more memory per tab)", viser.__version__, ", ".join(off))
     return result
