@@ -149,16 +149,20 @@ class Presenter:
 
     def pose_changed(self, session: "Session", pose: Pose) -> None:
         """Cheap (runs in the presenter's slider callback, under the presenter tab's lock): store the
-        presenter's ``pose`` (its own :class:`Pose`, computed once) and wake the broadcaster, which
-        hands that same object to every follower (``Session.follow``).  Nothing here is done per
-        follower: computing a Pose for each (~40 us) and taking each follower's lock, which the
-        broadcaster holds while it draws that follower, made the presenter's own moves queue up."""
+        presenter's ``pose`` (its own :class:`Pose`, computed once), hand that same object to every
+        follower (``Session.adopt_pose``: an assignment, no lock) and wake the broadcaster, which
+        draws it (``Session.follow``).  Computing a Pose per follower (~40 us each) and taking each
+        follower's lock (held by the broadcaster while it draws that follower) made the presenter's
+        own moves queue up behind the broadcast."""
         if session is not self.session:
             return
         with self._lock:
-            self.robot = pose.arm
+            self.robot = arm = pose.arm
             self.q = pose.q.copy()
             self._pose = pose
+        for s in self._followers():  # their q reads the new pose at once (lock-free); the broadcaster draws it
+            if s.robot is arm:
+                s.adopt_pose(pose)
         self._wake.set()
 
     def robot_changed(self, session: "Session") -> None:

@@ -354,17 +354,17 @@ class Session:
 
     def adopt_pose(self, q: "Sequence[float] | Pose") -> None:
         """A follower: take the presenter's pose at once (``session.q`` reads it); drawn by ``follow``.
-        ``q``: joint values, or the presenter's :class:`Pose` itself (same robot: shared, nothing
-        computed - the presenter's broadcaster hands one Pose to every follower)."""
-        with self.lock:
+        ``q``: joint values, or the presenter's :class:`Pose` itself (same robot: shared as it is,
+        nothing computed, and without taking ``session.lock`` - one attribute assignment - so that
+        the presenter's callback never waits for a follower the broadcaster is drawing)."""
+        if isinstance(q, Pose):
             current = self._pose
-            if current is None:
-                return
-            if isinstance(q, Pose):
-                if q.arm is current.arm:
-                    self._pose = q
-            elif len(q) == current.arm.n:
-                self._pose = Pose.compute(current.arm, q)
+            if current is not None and q.arm is current.arm:
+                self._pose = q
+            return
+        with self.lock:
+            if self._pose is not None and len(q) == self._pose.arm.n:
+                self._pose = Pose.compute(self._pose.arm, q)
 
     def set_overlays(self, *, frames: bool | None = None, labels: bool | None = None,
                      meshes: bool | None = None, dh_row: int | None | bool = False) -> None:
