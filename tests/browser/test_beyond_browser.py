@@ -13,8 +13,8 @@ import pytest
 
 import robots
 from robots.ik import analytic, branches, closest
-from tests.support.browser import (SceneWatch, TIMEOUT_MS, TRACEBACK, choose_option, click_button, open_app, open_tab,
-                                   page_text, set_slider, wait_text_containing)
+from tests.support.browser import (SceneWatch, TIMEOUT_MS, TRACEBACK, click_button, open_app, open_tab,
+                                   page_text, set_slider, slider_row, wait_text_containing)
 
 pytestmark = pytest.mark.browser
 
@@ -32,12 +32,49 @@ def _until(page, predicate, what: str, timeout_ms: int = WAIT_MS) -> None:
 
 
 def _tick(page, label: str) -> None:
-    """Click a checkbox by its label after scrolling the docked panel to it."""
+    """Tick the checkbox labelled ``label`` (scrolling the docked panel to it) and make sure it took.
+
+    A click on a control panel that is still laying out (a table above it just grew, the readout
+    changed height) can land beside the label on a loaded machine and is then lost: the click is
+    repeated until the checkbox itself shows the tick (it does at once in the page)."""
     el = page.get_by_text(label, exact=True).first
     el.wait_for(state="attached", timeout=TIMEOUT_MS)
-    el.evaluate("e => e.scrollIntoView({block: 'center'})")
-    el.wait_for(state="visible", timeout=TIMEOUT_MS)
-    el.click(force=True, timeout=TIMEOUT_MS)
+    box = page.locator(f"input[type=checkbox][id='{el.get_attribute('for')}']")
+    for _ in range(10):
+        if box.is_checked():
+            return
+        el.evaluate("e => e.scrollIntoView({block: 'center'})")
+        el.wait_for(state="visible", timeout=TIMEOUT_MS)
+        el.click(force=True, timeout=TIMEOUT_MS)
+        try:
+            page.wait_for_function("b => b.checked", arg=box.element_handle(), timeout=5_000)
+        except Exception:  # noqa: BLE001 - playwright's TimeoutError: the click was lost, click again
+            continue
+    assert box.is_checked(), f"the checkbox {label!r} did not take a click"
+
+
+def _choose(page, label: str, option: str) -> None:
+    """Pick ``option`` in the dropdown labelled ``label`` and make sure it took (see :func:`_tick`): a
+    click on the select that does not open it is followed by the keyboard (ArrowDown opens it)."""
+    field = slider_row(page, label).locator("input.mantine-Select-input").first
+    for _ in range(5):
+        if field.input_value(timeout=TIMEOUT_MS) == option:
+            return
+        field.evaluate("e => e.scrollIntoView({block: 'center'})")
+        field.click(force=True, timeout=TIMEOUT_MS)
+        try:
+            page.get_by_role("option").first.wait_for(timeout=3_000)
+        except Exception:  # noqa: BLE001 - playwright's TimeoutError: open it with the keyboard
+            field.press("ArrowDown", timeout=TIMEOUT_MS)
+        choice = page.get_by_role("option", name=option, exact=True)
+        choice.wait_for(timeout=TIMEOUT_MS)
+        choice.click(force=True, timeout=TIMEOUT_MS)
+        try:
+            page.wait_for_function("([e, want]) => e.value === want", arg=[field.element_handle(), option],
+                                   timeout=5_000)
+        except Exception:  # noqa: BLE001 - not taken: again
+            continue
+    assert field.input_value(timeout=TIMEOUT_MS) == option, f"{label!r} did not take {option!r}"
 
 
 def _visible_text(page, needle: str) -> bool:
@@ -51,7 +88,6 @@ def _visible_text(page, needle: str) -> bool:
     }""", needle)
 
 
-@pytest.mark.xfail(strict=False, reason="quarantined: fails in fresh-clone CI runs, passes alone; under investigation (see the closing note of session 3)")
 def test_ik_ghosts_ellipsoids_and_statics_on_the_ur5(app, new_page):
     page = new_page(width=1600, height=1000)
     scene = SceneWatch.attach(page)
@@ -64,17 +100,24 @@ def test_ik_ghosts_ellipsoids_and_statics_on_the_ur5(app, new_page):
 
     _tick(page, "Show IK ghosts")
     wait_text_containing(page, "8 solutions")
-    assert _visible_text(page, "8 solutions")
+    _until(page, lambda: _visible_text(page, "8 solutions"), "the '8 solutions' line on screen")  # (the panel may still move)
     ghosts = lambda: [n for n, v in scene.nodes().items()  # noqa: E731
                       if n.startswith("/views/ik_ghosts/frame0/ghost") and v["type"] == "MeshMessage" and scene.shown(n)]
     _until(page, lambda: len(ghosts()) == 8, "eight ghost arms in the 3D view")
-    numbers = {x for t in scene.labels() for x in t.split(" · ") if x.isdigit()}
-    assert numbers == {str(k) for k in range(1, 9)}, scene.labels()
+    numbers = lambda: {x for t in scene.labels() for x in t.split(" · ") if x.isdigit()}  # noqa: E731
+    _until(page, lambda: numbers() == {str(k) for k in range(1, 9)}, "the ghosts' numbers 1..8 as 3D labels")
     for s in sols:   # every branch is named in the table
         wait_text_containing(page, ", ".join(branches(UR5, s)))
     own = closest(UR5, sols, q)
-    choose_option(page, "The robot is in", f"{own + 1}: {', '.join(branches(UR5, sols[own]))}")
-    click_button(page, "Check my pick")
+    _choose(page, "The robot is in", f"{own + 1}: {', '.join(branches(UR5, sols[own]))}")
+    for _ in range(5):  # (a lost click, see _tick: checking twice is harmless)
+        click_button(page, "Check my pick")
+        try:
+            page.wait_for_function("() => /Right: the robot is in|Not that one/.test(document.body.innerText)",
+                                   timeout=10_000)
+            break
+        except Exception:  # noqa: BLE001 - playwright's TimeoutError
+            continue
     wait_text_containing(page, "Right: the robot is in solution")
 
     _tick(page, "Velocity ellipsoid")
@@ -97,9 +140,9 @@ def test_modified_frames_and_a_controlled_trajectory_on_the_2r(app, new_page):
     page = new_page(width=1600, height=1000)
     scene = SceneWatch.attach(page)
     open_app(page, app.url, sliders=6)
-    choose_option(page, "Robot", "planar2r")
+    _choose(page, "Robot", "planar2r")
     _until(page, lambda: any(n.startswith("/views/ik_ghosts/frame0") for n in scene.nodes()), "the 2R's views")
-    choose_option(page, "Frames of", "both")
+    _choose(page, "Frames of", "both")
     _until(page, lambda: "{1}′ Craig" in scene.labels(), "the modified frames' labels")
     open_tab(page, "Trajectory")
     click_button(page, "Run")

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from tests.support import app_process
-from tests.support.browser import (TIMEOUT_MS, click_button, open_app, open_tab, page_text,
+from tests.support.browser import (TIMEOUT_MS, SceneWatch, click_button, open_app, open_tab, page_text,
                                    set_slider, slider_labels, slider_row, slider_value, wait_slider_value, wait_text)
 
 pytestmark = pytest.mark.browser
@@ -106,6 +106,7 @@ def test_the_presenter_leads_two_followers_who_can_step_away_and_come_back(class
     assert not token_in_dom(presenter, class_app.token)
 
     followers = [new_page(width=1280, height=720), new_page(width=1280, height=720)]
+    scenes = [SceneWatch.attach(f) for f in followers]  # their 3D labels (drawn in WebGL, not DOM text)
     for f in followers:
         open_app(f, class_app.url, sliders=4)
         wait_text(f, "Following the presenter")
@@ -122,6 +123,14 @@ def test_the_presenter_leads_two_followers_who_can_step_away_and_come_back(class
         wait_text(f, "The task Jacobian has rows")
         wait_input_value(f, "DH parameters of row", "row 2")
         wait_slider_value(f, joint1(f), 35.0)
+    for f, scene in zip(followers, scenes):   # the overlay itself is in their 3D view: d₂ and a₂, no other row
+        row_labels = lambda: sorted(t.split(" =")[0] for t in scene.labels() if t[:1] in "da" and " = " in t)  # noqa: E731, B023
+        for _ in range(TIMEOUT_MS // 250):
+            if row_labels() == ["a₂", "d₂"]:
+                break
+            f.wait_for_timeout(250)
+        assert row_labels() == ["a₂", "d₂"], scene.labels()
+    for f in followers:
         # while following, the student's own Next and sliders are off, and the status says so
         assert f.get_by_role("button", name="Next", exact=True).first.is_disabled()
         assert "Following the presenter" in page_text(f)
