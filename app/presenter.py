@@ -12,11 +12,13 @@ back (:meth:`Presenter.rejoin`: the presenter's robot, pose and every shared val
 new tab rejoins the same way when it is built.  A wrong token changes nothing; a later tab that types the right token
 takes over (the instructor may reload the page).
 
-The presenter's pose handler only stores the newest shared pose and wakes ONE broadcaster thread
-(:meth:`Presenter._broadcast_loop`), which computes one :class:`~app.session.Pose` for it and
-applies it to every follower (``Session.follow``): when it falls behind, intermediate poses are
-dropped, never the last one.  At most every ``THROTTLE_S`` (and once after the last move) a slower
-pass runs the followers' other pose handlers (matrices, lessons, dynamics numbers).  A robot switch
+The presenter's pose handler only stores the presenter's newest :class:`~app.session.Pose` (computed
+once, by the presenter's own tab) and wakes ONE broadcaster thread (:meth:`Presenter._broadcast_loop`),
+which applies that same object to every follower (``Session.follow``), waking viser's event loop once
+per round (:func:`app.viser_internals.one_wake`): when it falls behind, intermediate poses are
+dropped, never the last one.  At most every ``THROTTLE_S`` (longer for a class so large that the pass
+would take more than a third of that: :meth:`Presenter.slow_interval`), and once after the last move,
+a slower pass runs the followers' other pose handlers (matrices, lessons, dynamics numbers).  A robot switch
 is applied to the followers at once, in the presenter's callback (rare; it builds scene trees).
 """
 
@@ -42,6 +44,8 @@ __all__ = ["Presenter"]
 
 log = logging.getLogger("app")
 
+SLOW_SHARE = 3.0
+"""A slow pass over the class may take at most 1 / SLOW_SHARE of the time between two passes."""
 SLOW_GROUP = 20
 """The slow pass (matrices, numbers) is sent to this many followers at a time (one event-loop wake each)."""
 
@@ -63,6 +67,8 @@ class Presenter:
         self._pose: Pose | None = None
         """The presenter's newest Pose (shared with the followers as it is)."""
         self._last_slow = 0.0
+        self._slow_cost = 0.0
+        """Server CPU seconds of one follower's slow pass (a running average)."""
         self._slow_cursor = 0
         self._state: dict[str, object] = {}
         """What the presenter's tab shares besides robot and pose, by key (see the module docstring)."""
@@ -200,7 +206,7 @@ class Presenter:
     def _broadcast_loop(self) -> None:
         slow_due = False
         while not self._stop.is_set():
-            timeout = max(0.0, self._last_slow + THROTTLE_S - time.monotonic()) if slow_due else 1.0
+            timeout = max(0.0, self._last_slow + self.slow_interval() - time.monotonic()) if slow_due else 1.0
             if not self._wake.wait(timeout) and not slow_due:
                 if server_stopped(self.app.server):
                     return
@@ -209,7 +215,7 @@ class Presenter:
                 return
             self._wake.clear()
             try:
-                slow_due = not self._broadcast(slow=time.monotonic() - self._last_slow >= THROTTLE_S)
+                slow_due = not self._broadcast(slow=time.monotonic() - self._last_slow >= self.slow_interval())
             except Exception:  # noqa: BLE001 - the thread must survive anything
                 log.exception("presenter broadcast failed")
                 slow_due = False
@@ -249,9 +255,17 @@ class Presenter:
                     if self._wake.is_set():  # a newer pose: poses first, the rest of this pass later
                         self._slow_cursor = k + i
                         return False
+                    t0 = time.thread_time()
                     try:
                         s.follow(shared, slow=True)
                     except Exception as exc:  # noqa: BLE001
                         s.report(exc, "following the presenter")
+                    self._slow_cost += 0.1 * (time.thread_time() - t0 - self._slow_cost)
         self._last_slow = time.monotonic()
         return True
+
+    def slow_interval(self) -> float:
+        """Seconds between two slow passes while the presenter moves: ``THROTTLE_S``, or longer when
+        a pass over every follower would take more than a third of that time (a large class: the
+        poses keep at least two thirds of the broadcaster; the final pose always gets its pass)."""
+        return max(THROTTLE_S, SLOW_SHARE * self._slow_cost * len(self._followers()))

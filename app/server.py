@@ -298,6 +298,25 @@ def _release_memory() -> None:
     _trim_heap()
 
 
+MMAP_THRESHOLD = 128 * 1024
+"""Allocations from this size on get their own pages from the OS (glibc ``M_MMAP_THRESHOLD``)."""
+
+
+def _fix_mmap_threshold() -> bool:
+    """Keep glibc's mmap threshold at :data:`MMAP_THRESHOLD` (its default) instead of letting it
+    grow.  glibc raises the threshold each time a large mmapped block is freed (up to 32 MB); a tab's
+    connection frees many (the UR5 meshes, serialized and compressed for the new tab, and viser's
+    copies of them), so afterwards such buffers came from the heap and left it fragmented: ~0.5 MB
+    more resident memory per connected tab (benchmarks/bench_classroom.py).  Setting it explicitly
+    turns the adjustment off.  Returns False where there is no glibc (nothing changed)."""
+    import ctypes  # noqa: PLC0415
+
+    try:
+        return bool(ctypes.CDLL("libc.so.6").mallopt(-3, MMAP_THRESHOLD))  # M_MMAP_THRESHOLD
+    except (OSError, AttributeError):
+        return False
+
+
 def _trim_heap() -> None:
     """``malloc_trim(0)``: return the free pages of every glibc arena to the OS (a few ms)."""
     import ctypes  # noqa: PLC0415
@@ -379,6 +398,7 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
         raise ValueError(f"unknown robot {robot!r}; choose one of: {', '.join(robots.names())}")
     robots.load(robot)
     check_port(host, port)
+    _fix_mmap_threshold()
     server = viser.ViserServer(host=host, port=port, verbose=verbose)
     if port != 0 and server.get_port() != port:
         server.stop()

@@ -432,6 +432,18 @@ class DerivationView(View):
     def _render_numeric_only(self) -> None:
         arm = self.arm
         q, qd, _, where = self.state(arm.n, ROBOT)
+        pose = self.session.pose
+        if pose.arm is arm and np.array_equal(pose.q, q):  # the same for every tab at this pose: once per pose
+            numeric, skew = pose.cached(("derivation.numeric_only", tuple(qd)),
+                                        lambda: self._numeric_only_html(arm, q, qd, where))
+        else:
+            numeric, skew = self._numeric_only_html(arm, q, qd, where)
+        self.w["numeric_only"].content = numeric
+        self.w["skew"].content = skew
+
+    @staticmethod
+    def _numeric_only_html(arm, q, qd, where: str) -> tuple[str, str]:
+        """(the numbers block, the D' - 2C block) of a robot without a symbolic derivation."""
         t = dyn_model.numeric_terms(arm, q, qd)
         parts = [
             f"<div class='dh-title'>{html.escape(arm.title)}: NUMBERS at {html.escape(where)} (not symbolic)</div>",
@@ -441,8 +453,8 @@ class DerivationView(View):
             "<div>g(q) [N m]</div><div class='dh-math'>" + mathview.numeric_matrix(t.g[:, None], 3) + "</div>",
             f"<div>K = {t.K:.4g} J, V = {t.V:.4g} J</div>",
         ]
-        self.w["numeric_only"].content = mathview.text_block("".join(parts))
-        self.w["skew"].content = mathview.text_block(mathview.pretty_dots(dyn_model.skew_html(t.skew)))
+        return (mathview.text_block("".join(parts)),
+                mathview.text_block(mathview.pretty_dots(dyn_model.skew_html(t.skew))))
 
     # ------------------------------------------------------------------ export
     def export(self) -> None:

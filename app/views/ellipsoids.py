@@ -169,8 +169,9 @@ class EllipsoidsView(View):
         with session.lock:
             if "velocity" not in self.scene_nodes:
                 return
-            arm, q = session.robot, session.q
-            e = robots.ellipsoids(arm, q)
+            pose = session.pose
+            arm, q = pose.arm, pose.q.copy()
+            e = pose.cached("ellipsoids", lambda: robots.ellipsoids(arm, q))  # once per pose for all followers
             c = e.centre
             n = self.scene_nodes
             wxyz = quat_wxyz(e.directions)
