@@ -36,7 +36,7 @@ from robots.workers import WorkerPool
 
 from .presenter import Presenter
 from .session import THROTTLE_S, Pose, Session
-from .viser_internals import self_test, server_stopped
+from .viser_internals import one_wake, self_test, server_stopped
 from .views import VIEWS, load_view
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -251,9 +251,10 @@ class App:
                     for s in ready:
                         del self._due[s]
                     left = [s for s in waiting if s not in ready]
-                for s in ready:
-                    if not s.closed:
-                        s.run_throttled()
+                with one_wake([s.client for s in ready if not s.closed]):  # one wake of viser's loop for all
+                    for s in ready:
+                        if not s.closed:
+                            s.run_throttled()
                 if not left:
                     break
                 wait = min(s.last_throttled for s in left) + THROTTLE_S - time.monotonic()

@@ -513,15 +513,15 @@ class Session:
                     self._followed_slow = shared
                     self._last_throttled = time.monotonic()
                     self._notify("throttled")
-            if slow:
-                self._notify("pose")
+                    self._notify("pose")
 
     def run_throttled(self) -> None:
         """The app's refresher thread: run the throttled handlers at the current pose (no-op once closed)."""
         with self.lock:
             if not self.closed and self._pose is not None:
                 self._last_throttled = time.monotonic()
-                self._notify("throttled")
+                with self.client.atomic():  # one message group, one wake of viser's event loop
+                    self._notify("throttled")
 
     # ------------------------------------------------------------------ internals
     def _need_pose(self) -> Pose:
@@ -544,7 +544,7 @@ class Session:
                 self._notify("throttled")
             else:
                 self.app.throttled_due(self)
-        self._notify("pose")
+            self._notify("pose")  # in the same message group (one wake of viser's event loop per update)
         self.app.pose_changed(self, pose)
 
     def _repaint_highlight(self) -> None:

@@ -165,7 +165,10 @@ def _large_class_rows() -> list[dict]:
                  "ratio": round(a.min_fraction() / b.min_fraction(), 2) if b.min_fraction() else None,
                  "note": f"of 30/s sent; goal >= 15/s ({'met' if a.min_fraction() >= 0.5 else 'NOT met'}); every follower on the final pose: "
                          f"{'yes' if not a.not_final else 'NO ' + str(len(a.not_final))}; server CPU during the moves "
-                         f"{app['run_cpu_s']:.2f} s (bare {bare['run_cpu_s']:.2f} s)"})
+                         f"{app['run_cpu_s']:.2f} s (bare {bare['run_cpu_s']:.2f} s), i.e. "
+                         f"{app['run_cpu_s'] / (FOLLOWERS * UPDATES) * 1e6:.0f} us per follower update "
+                         f"(bare {bare['run_cpu_s'] / (FOLLOWERS * UPDATES) * 1e6:.0f} us); load average "
+                         f"{os.getloadavg()[0]:.1f}"})
     bare_tabs = _per_tab_run(heavy=False, module="tests.support.bare_viser", tabs=TABS)["result"]
     own = _per_tab_run(heavy=False, tabs=TABS)["result"]
     rows.append({"name": f"per-tab, {TABS} tabs at 10 Hz: lag p95", "value": round(own.p(95) * 1e3, 1), "unit": "ms",

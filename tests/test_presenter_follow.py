@@ -64,6 +64,7 @@ def test_followers_end_on_the_presenters_last_pose_with_the_full_paths_texts():
                     got = np.array(_last(c, "SetOrientationMessage", name)["wxyz"])
                     assert abs(abs(got @ np.array([w, x, y, z])) - 1.0) < 1e-9, (i, got)
             for f in followers:
+                assert f.pose is presenter.pose  # one Pose for the class: the presenter's, not one computed per follower
                 assert np.allclose(f.q, final)
                 assert f.views["controls"].readout.content == presenter.views["controls"].readout.content
                 assert "wrist" in f.views["controls"].readout.content and "singular" in f.views["controls"].readout.content

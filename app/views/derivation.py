@@ -147,6 +147,7 @@ class DerivationView(View):
         w["show_doc"].on_update(locked(lambda _e: self._show_doc()))
         session.on_robot(self.show_robot)
         session.on_pose(self.show_pose)
+        session.on_pose(self.show_numbers, throttled=True)
         session.on_close(lambda _s: self._cancel_timer())
         with session.lock:
             self.show_robot(session)
@@ -497,8 +498,12 @@ class DerivationView(View):
     def show_pose(self, session: Session) -> None:
         if self.scene_nodes:
             self.draw_step(session)
+
+    def show_numbers(self, session: Session) -> None:
+        """The numbers at the new pose (a throttled handler: at most every THROTTLE_S while the arm
+        moves and once at the final pose, run by the app's one refresher thread, not a timer per tab)."""
         if self.model_source in (ROBOT, INSTRUCTOR) or self.model is None:
-            self.render_numbers()
+            self.render_numbers(force=True)
 
     def _source_changed(self) -> None:
         if not self._syncing and self.model_source != self.w["source"].value:

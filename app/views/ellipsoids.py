@@ -169,13 +169,19 @@ class EllipsoidsView(View):
         with session.lock:
             if "velocity" not in self.scene_nodes:
                 return
+            on_v, on_f, on_s = self.velocity_box.value, self.force_box.value, self.statics_box.value
+            n = self.scene_nodes
+            if not (on_v or on_f or on_s):  # nothing drawn: nothing to compute (the usual case, every tab)
+                with session.client.atomic():
+                    for key in ("velocity", "force", "force_arrow", "force_tip", "force_label"):
+                        n[key].visible = False
+                    self.text.content = "<div style='font-size:0.85em;color:#666'>Tick a box to draw it at the tool.</div>"
+                return
             pose = session.pose
             arm, q = pose.arm, pose.q.copy()
             e = pose.cached("ellipsoids", lambda: robots.ellipsoids(arm, q))  # once per pose for all followers
             c = e.centre
-            n = self.scene_nodes
             wxyz = quat_wxyz(e.directions)
-            on_v, on_f, on_s = self.velocity_box.value, self.force_box.value, self.statics_box.value
             lim = 1.5 * reach(arm)
             with session.client.atomic():
                 if on_v:
