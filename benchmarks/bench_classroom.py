@@ -70,7 +70,7 @@ def _presenter_run(module: str, followers: int = CLIENTS, *, batch: int = 10) ->
         return asyncio.run(scenario(app))
 
 
-HEAVY = ("Derive symbolic A_i, T, J", "Derive det J (symbolic)")
+HEAVY = ("Derive symbolic Aᵢ, T, J", "Derive det J (symbolic)")
 
 
 def _per_tab_run(heavy: bool, module: str | None = None, tabs: int = CLIENTS) -> dict:
