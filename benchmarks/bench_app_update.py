@@ -10,7 +10,10 @@ assignment really queues a message for a live client):
   highlight check; the numeric matrices are throttled (at most every 0.12 s) and measured apart;
 * ``ur5_q5_slider_update``: the same when one joint (q5) moves, as during a slider drag;
 * ``ur5_matrices``: re-rendering numeric A_i, T_0^6 and J as MathML (what the throttle runs);
-* ``ur5_ik_step``: one end-effector drag event (numeric IK + the full update).
+* ``ur5_ik_step``: one end-effector drag event (numeric IK + the full update);
+* ``presenter_follower_update``: presenter mode, what the broadcaster does for ONE follower when the
+  presenter moves q1 (``Session.follow`` with the shared Pose) plus encoding the messages it queued,
+  against bare viser's follower update (``tests/support/bare_viser.py``) encoded the same way.
 
 Budget: the full update under 1 ms of server compute.  Run: ``python benchmarks/bench_app_update.py``.
 """
@@ -120,14 +123,75 @@ def run() -> list[dict]:
                 session.adopt_pose(Q[i])
                 ik_view.drag_to(targets[i])
 
-        for fn in (bare, full, one_joint, matrices, ik_step):  # warm up caches, compiled kinematics, lambdas
+        # Presenter mode, per follower: what the broadcaster does for one follower when the presenter
+        # moves q1 (Session.follow with the presenter's shared Pose), plus encoding the messages it
+        # queued as viser's producer does; baseline: bare viser's follower update in
+        # tests/support/bare_viser.py (6 slider values, of which q1 changed, two frame poses and the
+        # readout), encoded the same way.
+        import math as _m  # noqa: PLC0415
+
+        import msgspec  # noqa: PLC0415
+        import zstandard  # noqa: PLC0415
+
+        from tests.support.bare_viser import _readout  # noqa: PLC0415
+
+        conn = client._websock_connection
+        recorded: list = []
+        queue_message = conn.queue_message
+
+        def recording(message):
+            recorded.append(message)
+            queue_message(message)
+
+        conn.queue_message = recording
+        zstd = zstandard.ZstdCompressor(level=1)
+
+        def encode() -> None:  # viser's _message_producer, for the messages queued since the last call
+            buffers: list = []
+            inner = msgspec.msgpack.encode({"messages": tuple(m.as_serializable_dict(buffers) for m in recorded),
+                                            "timestampSec": time.perf_counter(),
+                                            "binaryBufferLengths": tuple(b.nbytes for b in buffers)})
+            zstd.compress(inner)
+            recorded.clear()
+
+        shared = [Pose.compute(arm, np.array(arm.home) + np.eye(arm.n)[0] * (0.01 * k)) for k in range(64)]
+        bare_sliders = [client.gui.add_slider(f"bench q{k + 1}", min=-180.0, max=180.0, step=0.1,
+                                              initial_value=0.0) for k in range(arm.n)]
+        bare_frame1 = client.scene.add_frame("/bench_frame1", show_axes=True)
+        bare_readout = client.gui.add_html("")
+
+        def follow_one():
+            i = counter["i"] = (counter["i"] + 1) % len(shared)
+            session.follow(shared[i])
+            encode()
+
+        def bare_follow_one():
+            i = counter["i"] = (counter["i"] + 1) % len(shared)
+            q_deg = [_m.degrees(x) for x in shared[i].q]
+            with client.atomic():
+                for sl, v in zip(bare_sliders, q_deg):
+                    sl.value = v
+                frame.position = (0.1 * shared[i].q[0], 0.1 * shared[i].q[1], 0.1 * shared[i].q[2])
+                frame.wxyz = (_m.cos(shared[i].q[4] / 2), 0.0, _m.sin(shared[i].q[4] / 2), 0.0)
+                bare_frame1.wxyz = (_m.cos(shared[i].q[0] / 2), 0.0, 0.0, _m.sin(shared[i].q[0] / 2))
+                bare_readout.content = _readout(q_deg)
+            encode()
+
+        for fn in (bare, full, one_joint, matrices, ik_step, follow_one, bare_follow_one):  # warm up caches
             for _ in range(50):
                 fn()
+        recorded.clear()
         t_bare = _best_of(bare)
         t_full = _best_of(full)
         t_one = _best_of(one_joint)
         t_mat = _best_of(matrices, number=50)
         t_ik = _best_of(ik_step, number=50)
+        t_follow, t_bare_follow = [], []
+        for _ in range(3):  # interleaved, so that both see the same machine
+            t_follow.append(_best_of(follow_one))
+            t_bare_follow.append(_best_of(bare_follow_one))
+        t_follow, t_bare_follow = min(t_follow), min(t_bare_follow)
+        conn.queue_message = queue_message
     finally:
         if "cm" in stack_holder:
             asyncio.run_coroutine_threadsafe(stack_holder["cm"].__aexit__(None, None, None), loop).result(30)
@@ -145,6 +209,11 @@ def run() -> list[dict]:
         row("ur5_q5_slider_update", t_one, "the same when only q5 moves (frames 5, 6 re-sent: the usual slider drag)"),
         row("ur5_matrices", t_mat, "numeric A_i, T_0^6, J as MathML (throttled to every 0.12 s)"),
         row("ur5_ik_drag_event", t_ik, "one drag event: damped least squares IK + full update"),
+        {"name": "presenter_follower_update", "value": t_follow * 1e6, "unit": "us", "baseline": t_bare_follow * 1e6,
+         "ratio": t_follow / t_bare_follow,
+         "note": "per follower, the presenter moving q1: Session.follow with the shared Pose (6 frame poses, the q1 "
+                 "slider, the readout) + encoding its messages as viser does; baseline: bare viser's follower update "
+                 "(tests/support/bare_viser.py: 6 slider values, 2 frame poses, the readout) encoded the same way"},
     ]
 
 
