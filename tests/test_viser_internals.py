@@ -100,3 +100,26 @@ def test_one_wake_holds_every_tabs_messages_and_delivers_them_all_at_the_end(ser
         asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
         loop.call_soon_threadsafe(loop.stop)
         thread.join(5)
+
+
+def test_one_wake_falls_back_to_each_clients_own_message_group():
+    """On a viser laid out differently (no per-tab buffer to hold) every client's ``atomic()`` is
+    entered for the block and left at its end, in the same way."""
+    import contextlib  # noqa: PLC0415
+
+    log = []
+
+    class Client:
+        def __init__(self, name):
+            self.name = name
+
+        @contextlib.contextmanager
+        def atomic(self):
+            log.append(("enter", self.name))
+            yield
+            log.append(("exit", self.name))
+
+    with viser_internals.one_wake([Client("a"), Client("b")]):
+        log.append("body")
+    assert log[:2] == [("enter", "a"), ("enter", "b")] and log[2] == "body"
+    assert sorted(log[3:]) == [("exit", "a"), ("exit", "b")]
