@@ -44,6 +44,7 @@ import cmath
 import math
 import random
 import re
+import threading
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
@@ -342,17 +343,58 @@ def _guard_powers(e):
                      lambda p: safepow(p.base, p.exp))
 
 
-def _guarded_mpmath() -> dict:
-    """mpmath functions that refuse (raise) arguments whose result would be astronomically large."""
+_THREAD = threading.local()
+
+
+def _mp():
+    """This thread's own mpmath context at :data:`_DPS` digits.
+
+    mpmath's default context (``mpmath.mp``, what ``mpmath.sin`` and ``mpmath.mpf`` use) is one
+    process-wide precision that ``mpmath.workdps`` and sympy's ``nsimplify`` set and restore: a
+    comparison reading it while another tab's check (another thread) was inside such a block ran at
+    15 digits.  Each thread gets a context of its own, which nothing else touches.
+    """
+    ctx = getattr(_THREAD, "mp", None)
+    if ctx is None:
+        import mpmath
+
+        ctx = mpmath.MPContext()
+        ctx.dps = _DPS
+        _THREAD.namespace = _mp_namespace(ctx)
+        _THREAD.mp = ctx
+    return ctx
+
+
+def _mp_names() -> dict:
+    """:func:`_mp_namespace` of this thread's context (built once per thread)."""
+    _mp()
+    return _THREAD.namespace
+
+
+def _mp_namespace(ctx) -> dict:
+    """Names for ``lambdify(..., modules=[this, "mpmath"])``: every mpmath name lambdify's code may
+    use (mpf, sin, pi, and sympy's translations: Abs -> fabs ...) bound to ``ctx``, the guarded
+    functions of :func:`_guarded_mpmath` in front."""
     import mpmath
+    from sympy.utilities.lambdify import MPMATH_TRANSLATIONS
+
+    out = {name: getattr(ctx, name) for name in dir(mpmath) if not name.startswith("_") and hasattr(ctx, name)}
+    out.update({sym: getattr(ctx, name) for sym, name in MPMATH_TRANSLATIONS.items() if hasattr(ctx, name)})
+    out.update(_guarded_mpmath(ctx))
+    return out
+
+
+def _guarded_mpmath(ctx) -> dict:
+    """mpmath functions (of context ``ctx``) that refuse (raise) arguments whose result would be
+    astronomically large."""
 
     def big(v, limit=_MAX_BITS) -> bool:
-        return abs(mpmath.mpc(v)) > limit
+        return abs(ctx.mpc(v)) > limit
 
     def exp(v):
-        if big(mpmath.mpc(v).real):
+        if big(ctx.mpc(v).real):
             raise OverflowError("exp argument too large")
-        return mpmath.exp(v)
+        return ctx.exp(v)
 
     def trig(fn):
         def guarded(v):
@@ -369,13 +411,13 @@ def _guarded_mpmath() -> dict:
         return guarded
 
     def safepow(b, k):
-        b, k = mpmath.mpc(b), mpmath.mpc(k)
-        if b != 0 and big(k * mpmath.log(abs(b) + 2)):
+        b, k = ctx.mpc(b), ctx.mpc(k)
+        if b != 0 and big(k * ctx.log(abs(b) + 2)):
             raise OverflowError("power too large")
-        return mpmath.power(b, k) if b.imag or k.imag or b.real < 0 else mpmath.power(b.real, k.real)
+        return ctx.power(b, k) if b.imag or k.imag or b.real < 0 else ctx.power(b.real, k.real)
 
-    return {"exp": exp, "sin": trig(mpmath.sin), "cos": trig(mpmath.cos), "tan": trig(mpmath.tan),
-            "sinh": hyper(mpmath.sinh), "cosh": hyper(mpmath.cosh), "tanh": hyper(mpmath.tanh), "safepow": safepow}
+    return {"exp": exp, "sin": trig(ctx.sin), "cos": trig(ctx.cos), "tan": trig(ctx.tan),
+            "sinh": hyper(ctx.sinh), "cosh": hyper(ctx.cosh), "tanh": hyper(ctx.tanh), "safepow": safepow}
 
 
 class _Evaluator:
@@ -404,25 +446,19 @@ class _Evaluator:
         out: list = []
         if e.is_Rational:
             if precise:
-                import mpmath
-
-                with mpmath.workdps(_DPS):
-                    out = [mpmath.mpf(e.p) / e.q] * len(self.points)
+                out = [_mp().mpf(e.p) / e.q] * len(self.points)
             else:
                 out = [float(e)] * len(self.points)
         else:
             try:
                 if precise:
-                    f = sp.lambdify(self.symbols, _guard_powers(e), modules=[_guarded_mpmath(), "mpmath"])
+                    f = sp.lambdify(self.symbols, _guard_powers(e), modules=[_mp_names(), "mpmath"])
                 else:
                     f = sp.lambdify(self.symbols, e, modules=[_CMATH])
             except Exception:  # noqa: BLE001 - an expression lambdify cannot print
                 f = None
             if precise:
-                import mpmath
-
-                with mpmath.workdps(_DPS):
-                    out = [self._call(f, p, True) for p in self.points]
+                out = [self._call(f, p, True) for p in self.points]
             else:
                 out = [self._call(f, p, False) for p in self.points]
         self._cache[key] = (expr, out)
@@ -433,12 +469,11 @@ class _Evaluator:
             return None
         try:
             if precise:
-                import mpmath
-
-                v = mpmath.mpc(f(*[mpmath.mpf(point[s].p) / point[s].q for s in self.symbols]))
-                if not (mpmath.isfinite(v.real) and mpmath.isfinite(v.imag)):
+                mp = _mp()
+                v = mp.mpc(f(*[mp.mpf(point[s].p) / point[s].q for s in self.symbols]))
+                if not (mp.isfinite(v.real) and mp.isfinite(v.imag)):
                     return None
-                if abs(v.imag) > mpmath.mpf(10) ** (-30) * max(abs(v.real), 1):
+                if abs(v.imag) > mp.mpf(10) ** (-30) * max(abs(v.real), 1):
                     return None  # not real where every symbol is real: outside the domain
                 return v.real
             v = complex(f(*[float(point[s]) for s in self.symbols]))
