@@ -39,18 +39,18 @@ def _tick(page, label: str) -> None:
     repeated until the checkbox itself shows the tick (it does at once in the page)."""
     el = page.get_by_text(label, exact=True).first
     el.wait_for(state="attached", timeout=TIMEOUT_MS)
-    box = page.locator(f"input[type=checkbox][id='{el.get_attribute('for')}']")
+    box = page.locator(f"input[type=checkbox][id='{el.get_attribute('for', timeout=TIMEOUT_MS)}']")
     for _ in range(10):
-        if box.is_checked():
+        if box.is_checked(timeout=TIMEOUT_MS):
             return
-        el.evaluate("e => e.scrollIntoView({block: 'center'})")
+        el.evaluate("e => e.scrollIntoView({block: 'center'})", timeout=TIMEOUT_MS)
         el.wait_for(state="visible", timeout=TIMEOUT_MS)
         el.click(force=True, timeout=TIMEOUT_MS)
         try:
-            page.wait_for_function("b => b.checked", arg=box.element_handle(), timeout=5_000)
+            page.wait_for_function("b => b.checked", arg=box.element_handle(timeout=TIMEOUT_MS), timeout=5_000)
         except Exception:  # noqa: BLE001 - playwright's TimeoutError: the click was lost, click again
             continue
-    assert box.is_checked(), f"the checkbox {label!r} did not take a click"
+    assert box.is_checked(timeout=TIMEOUT_MS), f"the checkbox {label!r} did not take a click"
 
 
 def _choose(page, label: str, option: str) -> None:
@@ -60,7 +60,7 @@ def _choose(page, label: str, option: str) -> None:
     for _ in range(5):
         if field.input_value(timeout=TIMEOUT_MS) == option:
             return
-        field.evaluate("e => e.scrollIntoView({block: 'center'})")
+        field.evaluate("e => e.scrollIntoView({block: 'center'})", timeout=TIMEOUT_MS)
         field.click(force=True, timeout=TIMEOUT_MS)
         try:
             page.get_by_role("option").first.wait_for(timeout=3_000)
@@ -70,8 +70,8 @@ def _choose(page, label: str, option: str) -> None:
         choice.wait_for(timeout=TIMEOUT_MS)
         choice.click(force=True, timeout=TIMEOUT_MS)
         try:
-            page.wait_for_function("([e, want]) => e.value === want", arg=[field.element_handle(), option],
-                                   timeout=5_000)
+            page.wait_for_function("([e, want]) => e.value === want",
+                                   arg=[field.element_handle(timeout=TIMEOUT_MS), option], timeout=5_000)
         except Exception:  # noqa: BLE001 - not taken: again
             continue
     assert field.input_value(timeout=TIMEOUT_MS) == option, f"{label!r} did not take {option!r}"

@@ -101,7 +101,8 @@ def test_the_presenter_leads_two_followers_who_can_step_away_and_come_back(class
     presenter = new_page(width=1600, height=1000)
     open_app(presenter, class_app.url, sliders=4)
     # the token field is a password-type field: what is typed is not readable on the projector
-    assert token_input(presenter).evaluate("el => getComputedStyle(el).webkitTextSecurity") == "disc"
+    assert token_input(presenter).evaluate("el => getComputedStyle(el).webkitTextSecurity",
+                                           timeout=TIMEOUT_MS) == "disc"
     become_presenter(presenter, class_app.token)
     assert not token_in_dom(presenter, class_app.token)
 
@@ -132,7 +133,7 @@ def test_the_presenter_leads_two_followers_who_can_step_away_and_come_back(class
         assert row_labels() == ["a₂", "d₂"], scene.labels()
     for f in followers:
         # while following, the student's own Next and sliders are off, and the status says so
-        assert f.get_by_role("button", name="Next", exact=True).first.is_disabled()
+        assert f.get_by_role("button", name="Next", exact=True).first.is_disabled(timeout=TIMEOUT_MS)
         assert "Following the presenter" in page_text(f)
 
     # follower 1 steps away, moves its own arm; follower 2 and the presenter are unaffected
@@ -284,7 +285,7 @@ def test_twenty_wrong_guesses_in_a_second_do_not_get_the_21st_checked(new_page):
         wait_text(page, "Too many wrong tokens")
         assert "You are the presenter" not in page_text(page)
         assert token_input(page).is_visible()  # not accepted: the field is still there, masked
-        assert token_input(page).input_value() == app.token  # (the right token was what it sent last)
+        assert token_input(page).input_value(timeout=TIMEOUT_MS) == app.token  # (the right token was what it sent last)
         log = app.log()
         assert "someone is guessing" in log and "5 wrong tries from tab" in log, log
 
