@@ -248,14 +248,15 @@ class Session:
         """The three regions: controls (the main panel, right), the notebook (left), the canvas between."""
         gui = self.gui
         width = int(getattr(self.client.camera, "image_width", 0) or 0)
+        height = int(getattr(self.client.camera, "image_height", 0) or 0)
         self.notebook = gui.add_panel()
         self.notebook.dock_left()
         gui.main_panel.dock_right()
-        self.phone = 0 < width <= PHONE_MAX_PX
+        self.phone = is_phone(width, height)
         if self.phone:  # the bottom sheet opens on a tap; until then nothing covers the arm
             gui.main_panel.minimize()
             self.notebook.minimize()
-        if width > PHONE_MAX_PX:
+        elif width > 0:
             notebook, controls = dock_widths(width)
             self.notebook.set_width(notebook)
             gui.main_panel.set_width(controls)
@@ -564,6 +565,20 @@ class Session:
 
 
 # ---------------------------------------------------------------------- helpers for the views
+def is_phone(width: int, height: int) -> bool:
+    """Whether a canvas of ``width`` x ``height`` device pixels (the first camera message, before any
+    panel is docked) is a phone's: viser then shows the panels as a bottom sheet.  The canvas counts
+    device pixels (CSS px times up to the device pixel ratio, 2-3 on phones), so a tall portrait
+    canvas up to three sheet-widths wide counts too.
+
+    >>> is_phone(390, 844), is_phone(780, 1688), is_phone(1600, 1000), is_phone(1280, 720)
+    (True, True, False, False)
+    """
+    if width <= 0:
+        return False
+    return width <= PHONE_MAX_PX or (width <= 3 * PHONE_MAX_PX and height >= 1.3 * width)
+
+
 def dock_widths(width: int) -> tuple[int, int]:
     """(notebook, controls) widths in px for a window ``width`` px wide: the notebook ~37 %, the
     controls 20 % (at least CONTROLS_MIN_PX), and never less than 40 % left for the 3D view.

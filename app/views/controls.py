@@ -21,6 +21,7 @@ import numpy as np
 import robots
 from robots.singularity import readout
 
+from .. import page_scripts
 from ..session import ORDER, Pose, Session, limits
 from . import View
 
@@ -71,6 +72,8 @@ class ControlsView(View):
         """Robots from files (not in ``robots.names()``) shown in this tab, by name."""
         self.robot = gui.add_dropdown("Robot", tuple(robots.names()), initial_value=session.robot.name,
                                       order=ORDER["robot"])
+        self.page_guard = gui.add_html(page_scripts.CANVAS_GUARD, order=ORDER["status"] + 0.5)
+        """Invisible: keeps the 3D view at least 40 % of the window (:data:`app.page_scripts.CANVAS_GUARD`)."""
         self.joints = session.control_folder("Joints", order=ORDER["joints"])
         with self.joints:
             self.home = gui.add_button("Home", order=1000)
@@ -203,6 +206,6 @@ class ControlsView(View):
 
     def remove(self) -> None:
         for h in (*self.sliders, *self.jump_buttons, self.home, self.zero, self.random, self.readout,
-                  self.joints, self.singularity, self.robot):
+                  self.joints, self.singularity, self.robot, self.page_guard):
             h.remove()
         super().remove()
