@@ -22,6 +22,7 @@ __all__ = [
     "J_title",
     "T_title",
     "dh_table_html",
+    "note",
     "matrix_html",
     "numeric_matrix",
     "symbolic_frames_html",
@@ -64,6 +65,24 @@ def wrap(title: str, body: str, *, name: str = "") -> str:
 def text_block(body: str) -> str:
     """Prose (with inline math) at the notebook's reading size."""
     return f"<div class='dh-text'>{CSS}{body}</div>"
+
+
+ERROR_COLOR = "#c62828"
+NOTE_COLOR = "#37474f"
+
+
+def note(text: str, *, error: bool = False, color: str | None = None, size: float = 0.9,
+         block: bool = True) -> str:
+    """A one-line message in a view (escaped plain text, red when ``error``): "Deriving…", "Zero
+    torque, no friction…".  ``block``: at the notebook's reading size (:func:`text_block`); False:
+    a bare line for the controls panel.
+
+    >>> note("d12 and d21 differ", error=True, block=False)
+    "<div style='font-size:0.9em;color:#c62828'>d12 and d21 differ</div>"
+    """
+    line = (f"<div style='font-size:{size:g}em;color:{color or (ERROR_COLOR if error else NOTE_COLOR)}'>"
+            f"{html.escape(text)}</div>")
+    return text_block(line) if block else line
 
 
 def _inline(mathml: str, note: str) -> str:
@@ -167,6 +186,50 @@ def title_html(title: str) -> str:
         out = f"{m.group(1)}<sub>{m.group(2)}</sub>"
         return out + (f"<sup>{m.group(3)}</sup>" if m.group(3) else "")
     return _SCRIPT.sub(sub, t)
+
+
+_PROSE = re.compile(
+    r"\bdd_\{?(\d+)\}?/dq_\{?(\d+)\}?"        # dd_12/dq_2: a partial derivative of d_12
+    r"|\blc(\d+|[ijk])\b"                      # lc2: Spong's l_{c2}
+    r"|\bq(d{1,2})(\d*)\b"                     # qd1, qdd1, qd: q with dots
+    r"|\b([A-Za-z])(\d{1,3})\b(?!\s*mm|\.\d)")  # q2, m1, d12, A1: an index written on the line
+_POWER = re.compile(r"([A-Za-z\u0370-\u03ff)\]>])\^\{?(-?[0-9a-zA-Z]+)\}?")  # x^2, lc2^2, (...)^T
+
+
+def prose_html(text: str) -> str:
+    """Plain text with formulas written on the line (a checker hint, a solution) as HTML in
+    Spong's notation: "lc2" -> l<sub>c2</sub>, "c_121" -> c<sub>121</sub>, "dd_12/dq_2" ->
+    ∂d<sub>12</sub>/∂q<sub>2</sub>, "qd1" -> q̇<sub>1</sub>, "lc2^2" -> l<sub>c2</sub><sup>2</sup>,
+    "phi2" -> φ<sub>2</sub>; no raw underscores remain.  The text is escaped first.
+
+    >>> prose_html("d12 = m2 (lc2^2 + l1 lc2 cos q2) + I2")
+    'd<sub>12</sub> = m<sub>2</sub> (l<sub>c2</sub><sup>2</sup> + l<sub>1</sub> l<sub>c2</sub> cos q<sub>2</sub>) + I<sub>2</sub>'
+    >>> prose_html("the seed wrote c_121 = 1/2 dd_12/dq_2 = 0")
+    'the seed wrote c<sub>121</sub> = 1/2 ∂d<sub>12</sub>/∂q<sub>2</sub> = 0'
+    >>> prose_html("D qdd + C qd")
+    'D q̈ + C q̇'
+    >>> prose_html("phi2 = m2 lc2 g cos(q1 + q2); qd1 and tau_1, row 2 of UR5, 3.5 mm")
+    'φ<sub>2</sub> = m<sub>2</sub> l<sub>c2</sub> g cos(q<sub>1</sub> + q<sub>2</sub>); q̇<sub>1</sub> and τ<sub>1</sub>, row 2 of UR5, 3.5 mm'
+    """
+    t = re.sub(r"\b(phi|tau|theta|alpha|omega)(?=\d|_|\b)", lambda m: _GREEK[m.group(1)], text)
+    t = html.escape(t.replace("D'", "Ḋ"), quote=False)
+
+    def one(m: re.Match) -> str:
+        if m.group(1):
+            return f"∂d<sub>{m.group(1)}</sub>/∂q<sub>{m.group(2)}</sub>"
+        if m.group(3):
+            return f"l<sub>c{m.group(3)}</sub>"
+        if m.group(4):
+            dots = "q\u0307" if m.group(4) == "d" else "q\u0308"
+            return dots + (f"<sub>{m.group(5)}</sub>" if m.group(5) else "")
+        return f"{m.group(6)}<sub>{m.group(7)}</sub>"
+    t = _POWER.sub(r"\1<sup>\2</sup>", _PROSE.sub(one, t))
+    t = re.sub(r"([φτθαω])(\d+)", r"\1<sub>\2</sub>", t)
+
+    def sub(m: re.Match) -> str:
+        out = f"{m.group(1)}<sub>{m.group(2)}</sub>"
+        return out + (f"<sup>{m.group(3)}</sup>" if m.group(3) else "")
+    return _SCRIPT.sub(sub, t).replace("_", " ")
 
 
 def plain_title(title: str) -> str:

@@ -26,7 +26,7 @@ import numpy as np
 
 from robots import drives as drive_models
 
-from .. import dyn_model, mathview
+from .. import dyn_model, mathview, page_scripts
 from ..dyn_model import InputError
 from ..jobs import SharedResults, UserError
 from ..scene import reach, world_rotation
@@ -134,7 +134,7 @@ class DerivationView(View):
             w["export"] = gui.add_button("Download the derivation as LaTeX (.tex)", visible=False)
             w["show_doc"] = gui.add_checkbox("show the LaTeX document", False, visible=False)
             w["doc"] = gui.add_text("LaTeX document", "", multiline=True, visible=False)
-        locked = self._locked
+        locked = self.locked
         w["derive"].on_click(locked(lambda _e: self.derive()))
         w["source"].on_update(locked(lambda _e: self._source_changed()))
         w["step"].on_update(locked(lambda _e: self._step_chosen()))
@@ -152,26 +152,12 @@ class DerivationView(View):
         with session.lock:
             self.show_robot(session)
 
-    def _locked(self, fn):
-        """A callback under the session lock; an input error becomes a message in the tab."""
-        lock = self.session.lock
-
-        def run(*args, **kwargs):
-            try:
-                with lock:
-                    return fn(*args, **kwargs)
-            except (InputError, UserError) as exc:
-                self.message(str(exc), error=True)
-            except Exception as exc:  # noqa: BLE001
-                self.session.report(exc, "derivation view")
-                self.message(f"Error: {exc}", error=True)
-        return run
+    def show_error(self, text: str) -> None:
+        self.message(text, error=True)
 
     def message(self, text: str, *, error: bool = False) -> None:
         """The tab's own status line (and the app's status line for errors)."""
-        color = "#c62828" if error else "#37474f"
-        self.w["message"].content = mathview.text_block(
-            f"<div style='font-size:0.9em;color:{color}'>{html.escape(text)}</div>")
+        self.w["message"].content = mathview.note(text, error=error)
         if error:
             self.session.status(text)
 
@@ -285,7 +271,7 @@ class DerivationView(View):
             current = k == self.step
             cls = "dh-step dh-current" if current else "dh-step"
             marker = " <span style='color:#b36b00;font-size:0.85em'>◀ current step</span>" if current else ""
-            jump = (SCROLL_TO_CURRENT.format(n=s.number) if current and scroll else "")
+            jump = (page_scripts.scroll_into_view(f"#dh-step-{s.number}") if current and scroll else "")
             blocks.append(f"<div id='dh-step-{s.number}' class='{cls}'>"
                           f"<div class='dh-title'><a href='#dh-step-{s.number}' style='color:inherit;"
                           f"text-decoration:none'>{html.escape(str(s.number))}.</a> "
@@ -533,12 +519,6 @@ class DerivationView(View):
         self._cancel_timer()
         self.tab.remove()
         super().remove()
-
-
-SCROLL_TO_CURRENT = ("<img alt='' src='data:image/gif;base64,AA' style='display:none' "
-                     "onerror=\"document.getElementById('dh-step-{n}').scrollIntoView({{block:'nearest'}})\">")
-"""Scrolls the notebook to the current step (viser cannot scroll from the server; the markup of an
-``add_html`` element is innerHTML, where a ``<script>`` would not run but an error handler does)."""
 
 
 _SUB = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")

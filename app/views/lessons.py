@@ -35,7 +35,7 @@ from lessons.model import Exercise, Step
 from lessons.progress import progress_folder
 from lessons.render import to_html
 
-from .. import mathview
+from .. import mathview, page_scripts
 from ..scene import world_rotation
 from ..session import Session
 from . import View
@@ -49,12 +49,6 @@ STUDENT_COLOR = (0, 170, 255)
 ANIMATION_HZ = 20.0
 WRONG_BG = "#ffd7d5"
 WRONG_FG = "#b42318"
-SCROLL_INTO_VIEW = ("<img alt='' src='data:image/gif;base64,AA' style='display:none' "
-                    "onerror=\"this.parentNode.scrollIntoView({block:'nearest'})\">")
-"""A broken image whose error handler scrolls the feedback into view (viser cannot scroll from the
-server; an ``add_html`` element's markup is set as innerHTML, where ``<script>`` would not run)."""
-
-
 def content_for(session: Session):
     """(library, lessons) for a new tab: the app's course catalogue (built-in + the course folder,
     as last reloaded, see lessons.course) when the server has one, else the built-in content."""
@@ -577,8 +571,8 @@ def _feedback_html(correct: bool, text: str, shown: str = "") -> str:
     back = (f"<div style='margin-top:6px'>Your answer{' (wrong entries marked)' if not correct else ''}:</div>"
             f"<div class='dh-math'>{shown}</div>") if shown else ""
     return (f"{mathview.CSS}<div class='dh-text dh-feedback' style='border-left:4px solid {color};padding:4px 8px;margin:2px 0'>"
-            f"<div style='color:{color};font-weight:600'>{mark}{html.escape(text)}</div>{back}"
-            f"{SCROLL_INTO_VIEW}</div>")
+            f"<div style='color:{color};font-weight:600'>{mark}{mathview.prose_html(text)}</div>{back}"
+            f"{page_scripts.scroll_into_view()}</div>")
 
 
 def _problems_html(lessons, library) -> str:
