@@ -37,7 +37,7 @@ one: see ``app/session.py`` ("Adding a view").
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..session import Session
@@ -78,6 +78,30 @@ class View:
 
     def node_path(self, key: str) -> str:
         return f"/views/{self.name}/{key}"
+
+    def locked(self, fn: Callable) -> Callable:
+        """``fn`` as a viser callback run under the session lock: an input error (a formula that does
+        not parse, a job's :class:`app.jobs.UserError`) goes to :meth:`show_error`, any other error
+        to the status line (``session.report``), never to the browser."""
+        from ..dyn_model import InputError  # noqa: PLC0415  (views import after the core)
+        from ..jobs import UserError  # noqa: PLC0415
+
+        lock = self.session.lock
+
+        def run(*args, **kwargs):
+            try:
+                with lock:
+                    return fn(*args, **kwargs)
+            except (InputError, UserError) as exc:
+                self.show_error(str(exc))
+            except Exception as exc:  # noqa: BLE001
+                self.session.report(exc, f"{self.name} view")
+        return run
+
+    def show_error(self, text: str) -> None:
+        """Say what was wrong with the user's input (default: the status line); views with a message
+        line of their own override it."""
+        self.session.status(text)
 
     def remove_scene_nodes(self) -> None:
         """Remove every scene node this view drew (a robot switch, or the view going away)."""

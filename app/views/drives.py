@@ -163,9 +163,7 @@ class DrivesView(View):
                                                 report=self.show_message)
 
     def show_message(self, ok: bool, text: str) -> None:
-        color = "#37474f" if ok else "#c62828"
-        self.w["in_message"].content = mathview.text_block(
-            f"<div style='font-size:0.9em;color:{color}'>{html.escape(text)}</div>")
+        self.w["in_message"].content = mathview.note(text, error=not ok)
 
     def drive_pose(self, key: str) -> np.ndarray:
         q = self.drive_q.get(key)

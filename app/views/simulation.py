@@ -8,7 +8,6 @@ closing stop the thread.
 
 from __future__ import annotations
 
-import html
 import logging
 import math
 import time
@@ -19,8 +18,7 @@ import numpy as np
 
 from robots import simulate
 
-from .. import dyn_sim
-from ..dyn_model import InputError
+from .. import dyn_sim, mathview
 from ..jobs import UserError
 from ..session import ORDER, Session
 from . import View
@@ -60,7 +58,7 @@ class SimulationView(View):
             w["status"] = gui.add_html(_small("Zero torque, no friction: the total energy stays constant."), order=104)
             w["plot"] = gui.add_html(dyn_sim.energy_svg([]), order=105)
         w["tau"] = []
-        locked = self._locked
+        locked = self.locked
         w["model"].on_update(locked(lambda _e: self.reset()))
         w["gravity"].on_update(locked(lambda _e: self.apply_inputs()))
         w["play"].on_click(locked(lambda _e: self.play()))
@@ -70,18 +68,8 @@ class SimulationView(View):
         session.on_close(lambda _s: self.stop())
         self.show_robot(session)
 
-    def _locked(self, fn):
-        lock = self.session.lock
-
-        def run(*args, **kwargs):
-            try:
-                with lock:
-                    return fn(*args, **kwargs)
-            except (InputError, UserError) as exc:
-                self.w["status"].content = _small(str(exc), error=True)
-            except Exception as exc:  # noqa: BLE001
-                self.session.report(exc, "simulation view")
-        return run
+    def show_error(self, text: str) -> None:
+        self.w["status"].content = _small(text, error=True)
 
     # ------------------------------------------------------------------ torque sliders
     def set_torque_sliders(self, n: int, tops=None) -> None:
@@ -94,7 +82,7 @@ class SimulationView(View):
             for k in range(n):
                 top = float(tops[k]) if tops is not None else 10.0
                 s = gui.add_slider(f"τ{k + 1} [N m]", -top, top, top / 100, 0.0, order=10 + k)
-                s.on_update(self._locked(lambda _e: self.apply_inputs()))
+                s.on_update(self.locked(lambda _e: self.apply_inputs()))
                 self.w["tau"].append(s)
 
     # ------------------------------------------------------------------ handlers
@@ -229,7 +217,6 @@ class SimulationView(View):
 
 
 def _small(text: str, *, error: bool = False) -> str:
-    color = "#c62828" if error else "#37474f"
-    return f"<div style='font-size:0.85em;color:{color}'>{html.escape(text)}</div>"
+    return mathview.note(text, error=error, size=0.85, block=False)
 
 

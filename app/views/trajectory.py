@@ -20,6 +20,7 @@ import numpy as np
 
 import robots
 
+from .. import mathview
 from ..session import Session, limits
 from . import View
 
@@ -198,8 +199,9 @@ class TrajectoryView(View):
         t = np.linspace(0.0, ref.duration if hasattr(ref, "duration") else float(self.duration.value), 301)
         self.plots.content = self._plan_svgs(arm, ref, t)
         q0, q1 = ref.q(0.0), ref.q(t[-1])
-        self.summary.content = ("<div style='font-size:0.85em'>" + html.escape(
-            f"{self.profile.value} from ({_fmt(arm, q0)}) to ({_fmt(arm, q1)}) in {t[-1]:.2f} s. Press Run.") + "</div>")
+        self.summary.content = mathview.note(
+            f"{self.profile.value} from ({_fmt(arm, q0)}) to ({_fmt(arm, q1)}) in {t[-1]:.2f} s. Press Run.",
+            color="inherit", size=0.85, block=False)
 
     def _plan_svgs(self, arm, ref, t) -> str:
         labels = [f"q{k + 1}" for k in range(arm.n)]
@@ -224,17 +226,17 @@ class TrajectoryView(View):
                                          unit="N m" if all(j == "R" for j in arm.joint_types) else "N m | N",
                                          labels=labels))
         which = "the seed's D(q): the inertia does not cancel" if seed else "the arm's own model"
-        self.summary.content = ("<div style='font-size:0.85em'>" + html.escape(
+        self.summary.content = mathview.note(
             f"Computed torque with {which}. Largest |e|: " + ", ".join(
-                f"q{k + 1} {w:.3g}{'°' if j == 'R' else ' m'}" for k, (w, j) in enumerate(zip(worst, arm.joint_types))))
-            + "</div>")
+                f"q{k + 1} {w:.3g}{'°' if j == 'R' else ' m'}" for k, (w, j) in enumerate(zip(worst, arm.joint_types))),
+            color="inherit", size=0.85, block=False)
 
     def _measure_rtf(self, arm) -> None:
         s = self.session
         if arm.name in _RTF:
             self._show_rtf(arm, _RTF[arm.name])
             return
-        self.rtf.content = "<div style='font-size:0.8em;color:#666'>Measuring the simulator's speed…</div>"
+        self.rtf.content = mathview.note("Measuring the simulator's speed…", color="#666", size=0.8, block=False)
 
         def job():
             from robots.simulate import realtime_factor  # noqa: PLC0415
@@ -249,9 +251,9 @@ class TrajectoryView(View):
         s.run_in_background(job, on_done=done, on_error=lambda exc: None, timeout_s=60.0)
 
     def _show_rtf(self, arm, x: float) -> None:
-        self.rtf.content = (f"<div style='font-size:0.8em;color:#555'>Simulator: RK4 at 1 kHz, {x:.1f}× real time "
-                            f"for the {html.escape(arm.title)} on this machine (simulated seconds per wall-clock second)."
-                            "</div>")
+        self.rtf.content = mathview.note(f"Simulator: RK4 at 1 kHz, {x:.1f}× real time for the {arm.title} on this "
+                                         "machine (simulated seconds per wall-clock second).", color="#555", size=0.8,
+                                         block=False)
 
     # ------------------------------------------------------------------ playback
     def play(self, run) -> None:
