@@ -41,6 +41,8 @@ CSS = ("<style>"
        f"math{{font-family:{_MATH_FONTS};font-size:1em}}"
        ".dh-math math[display=block]{margin:4px 0}"
        ".dh-title{font-weight:600;margin:6px 0 2px 0}"
+       ".dh-wrap{display:inline-block;max-width:100%;padding-left:2em;text-indent:-2em;white-space:normal}"
+       ".dh-wrap math{text-indent:0}"
        ".dh-step{border-top:1px solid #e3e6ea;padding-top:4px;margin-top:8px}"
        ".dh-step.dh-current{border-left:4px solid #f59f00;padding-left:8px;background:#fff8e6}"
        "</style>")
@@ -60,6 +62,80 @@ def wrap(title: str, body: str, *, name: str = "") -> str:
     head = f"<div class='dh-title'>{title}</div>" if title else ""
     attr = f" data-name='{html.escape(name)}'" if name else ""
     return f"<div class='dh-text'{attr}>{CSS}{head}<div class='dh-math'>{body}</div></div>"
+
+
+_TAG = re.compile(r"<(/?)([A-Za-z]+)\b[^>]*?(/?)>")
+_LINE = re.compile(r"(<math\b[^>]*display=\"inline\"[^>]*>)<mrow>(.*?)</mrow></math>", re.DOTALL)
+_PLUS_MINUS = ("<mo>&#x0002B;</mo>", "<mo>&#x02212;</mo>", "<mo>+</mo>", "<mo>-</mo>", "<mo>−</mo>")
+
+
+def _children(body: str) -> list[str]:
+    """The top-level elements of ``body`` (the children of one ``<mrow>``), as markup."""
+    out, depth, start = [], 0, 0
+    for m in _TAG.finditer(body):
+        closing, self_closing = m.group(1) == "/", m.group(3) == "/"
+        if depth == 0 and not closing:
+            start = m.start()
+        if not self_closing:
+            depth += -1 if closing else 1
+        if depth == 0:
+            out.append(body[start:m.end()])
+    return out
+
+
+_FENCED = re.compile(r"^<mrow><mo\b[^>]*form=\"prefix\"[^>]*>.*<mo\b[^>]*form=\"postfix\"[^>]*>[^<]*</mo></mrow>$",
+                     re.DOTALL)
+"""A bracketed group: an ``<mrow>`` opened by a prefix fence and closed by a postfix one."""
+
+
+def _open_brackets(body: str) -> str:
+    """``body`` with each top-level bracketed group ``(a + b)`` opened into its parent row, so that
+    a long sum inside brackets can break too (the brackets stay, as operators of the row)."""
+    return "".join(k[len("<mrow>"):-len("</mrow>")] if _FENCED.match(k) else k for k in _children(body))
+
+
+def _top_level_terms(body: str) -> list[str]:
+    """``body`` (the children of one ``<mrow>``) cut before every binary + / − at its top level (not
+    inside fractions or scripts; brackets are opened first; a sign right after another operator is
+    unary)."""
+    body = _open_brackets(body)
+    cuts, depth, previous_mo = [0], 0, True
+    for m in _TAG.finditer(body):
+        closing, self_closing = m.group(1) == "/", m.group(3) == "/"
+        if depth == 0 and not closing:
+            if any(body.startswith(op, m.start()) for op in _PLUS_MINUS) and not previous_mo:
+                cuts.append(m.start())
+            previous_mo = m.group(2) == "mo"
+        if self_closing:
+            continue
+        depth += -1 if closing else 1
+    cuts.append(len(body))
+    return [body[a:b] for a, b in zip(cuts, cuts[1:]) if body[a:b]]
+
+
+def breakable(mathml: str, *, min_terms: int = 3) -> str:
+    """A derivation line that may wrap: Chromium's MathML has no line breaking, so every inline
+    ``<math><mrow>…</mrow></math>`` line with at least ``min_terms`` top-level terms becomes one
+    ``<math>`` per term (the sign leading), which the browser wraps like words at the box width,
+    continuation lines indented.  Brackets stay whole; a matrix is left alone (it scrolls in its box).
+
+    >>> one = '<math display="inline"><mrow><mi>a</mi><mo>+</mo><mi>b</mi><mo>-</mo><mi>c</mi></mrow></math>'
+    >>> breakable(one).count("<math")
+    3
+    >>> '<mo form="infix">-</mo><mi>c</mi>' in breakable(one)
+    True
+    """
+    def one(m: re.Match) -> str:
+        head, body = m.group(1), m.group(2)
+        if "<mtable" in body:
+            return m.group(0)
+        terms = _top_level_terms(body)
+        if len(terms) < min_terms:
+            return m.group(0)
+        terms = terms[:1] + [re.sub(r"^<mo>", '<mo form="infix">', t) for t in terms[1:]]  # spaced as in the sum
+        pieces = " ".join(f"{head}<mrow>{t}</mrow></math>" for t in terms)
+        return f"<span class='dh-wrap'>{pieces}</span>"
+    return _LINE.sub(one, mathml)
 
 
 def text_block(body: str) -> str:

@@ -276,7 +276,7 @@ class DerivationView(View):
                           f"<div class='dh-title'><a href='#dh-step-{s.number}' style='color:inherit;"
                           f"text-decoration:none'>{html.escape(str(s.number))}.</a> "
                           f"{mathview.title_html(s.title)}{marker}</div>"
-                          f"<div class='dh-math'>{s.mathml}</div>{jump}</div>")
+                          f"<div class='dh-math'>{mathview.breakable(s.mathml)}</div>{jump}</div>")
         title = f"<h3 style='margin:4px 0'>{html.escape(model.title)}</h3>"
         self.w["document"].content = mathview.text_block(title + "".join(blocks))
 
@@ -325,7 +325,7 @@ class DerivationView(View):
         out = {}
         if s.kind in ("com", "velocity", "link_inertia") and 1 <= i <= len(arm.links):
             com = T[i] @ np.array([*arm.links[i - 1].com, 1.0])
-            out["r_c"] = (R @ T[0][:3, 3], R @ com[:3], f"rc{_sub(str(i))}: centre of mass of link {i}")
+            out["r_c"] = (R @ T[0][:3, 3], R @ com[:3], f"to the centre of mass of link {i}")
         elif s.kind == "angular_velocity":
             L = reach(arm)
             for j in range(1, i + 1):

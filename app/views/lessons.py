@@ -301,7 +301,7 @@ class LessonView(View):
                     view.lesson_show(frozenset(step.show))
         self.redraw_ghosts(s)
         w["start"].visible = not self.applied
-        w["text"].content = _box(f"<h3 style='margin:4px 0'>{html.escape(step.title)}</h3>" + _safe_html(step.text)
+        w["text"].content = _box(f"<h3 style='margin:4px 0'>{mathview.title_html(step.title)}</h3>" + _safe_html(step.text)
                                  + look_at_html(step.panels))
         self._show_navigation(s.follower)
         self._show_exercise(self.exercise)

@@ -140,3 +140,36 @@ def test_phone_bottom_sheet_peeks_and_leaves_the_arm_in_view(app, browser):
     finally:
         context.close()
     assert log.errors == [], log.errors
+
+
+WIDE_LINES = """() => { const out = [];
+    for (const box of document.querySelectorAll('.dh-step .dh-math')) {
+        const r = box.getBoundingClientRect();
+        for (const m of box.querySelectorAll('math')) {
+            const b = m.getBoundingClientRect();
+            if (b.right > r.right + 1) out.push({step: box.parentElement.id, width: b.width, box: r.width,
+                                                  matrix: m.querySelector('mtable') !== null,
+                                                  scrolls: ['auto', 'scroll'].includes(getComputedStyle(box).overflowX)});
+        }
+    }
+    return out; }"""
+
+
+def test_long_derivation_lines_wrap_in_the_notebook(app, new_page):
+    """At 1280x720 a long sum of the 2R's derivation (d/dt dL/dqd1, the equations of motion) breaks
+    into several lines inside the notebook; only a matrix may be wider, in its own scroll box."""
+    from tests.support.browser import choose_option, open_tab, wait_slider_count
+
+    page = new_page(width=1280, height=720)
+    open_app(page, app.url, sliders=6)
+    choose_option(page, "Robot", "planar2r")
+    wait_slider_count(page, 2)
+    open_tab(page, "Derivation")
+    page.wait_for_function("() => document.body.innerText.includes('steps below')", timeout=120_000)
+    wide = page.evaluate(WIDE_LINES)
+    assert all(w["matrix"] and w["scrolls"] for w in wide), f"derivation lines wider than the notebook: {wide}"
+    # the long ones really wrapped: some equation is drawn on more than one line of its box
+    rows = page.evaluate("""() => [...document.querySelectorAll('.dh-wrap')].map(w => {
+        const tops = new Set([...w.querySelectorAll('math')].map(m => Math.round(m.getBoundingClientRect().top / 8)));
+        return tops.size; })""")
+    assert rows and max(rows) >= 2, f"no long sum wrapped onto a second line: {rows}"
