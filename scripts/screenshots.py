@@ -8,7 +8,7 @@ Starts ``python -m app`` on a free loopback port and writes into ``docs/screensh
   notebook, the current step (a Christoffel symbol) marked and its links lit in 3D;
 * ``projector_1280x720_lesson.png``: a lesson exercise after "Check" on a 1280x720 projector, the
   student's matrix shown back with the wrong entry marked;
-* ``phone_390x844.png``: a phone: viser's bottom sheet under the arm;
+* ``phone_390x844.png``: a phone: the arm in full view, viser's bottom sheet closed to its bar;
 * ``ur5_ik_ghosts.png``: the eight analytic IK solutions of a UR5 pose as ghost arms, with their table
   (:func:`take_ik_ghosts`);
 * ``planar2r_ellipsoids.png``: the velocity and force ellipses and a 10 N force at the tool of the 2R
@@ -46,6 +46,13 @@ from tests.support.browser import (  # noqa: E402
 SHOT_TIMEOUT_MS = 180_000
 """A screenshot waits for a rendered frame; with software WebGL on a busy machine that can take long."""
 WAIT_MS = 180_000
+
+
+PHONE_SHEET_CLOSED = """() => { if (!window.dhCanvasGuard) return false;
+    for (const p of document.querySelectorAll('.mantine-Paper-root')) {
+        if (getComputedStyle(p).position === 'fixed') return p.getBoundingClientRect().height < 80; }
+    return false; }"""
+"""The phone's bottom sheet is closed (``app.page_scripts`` closes it once the page has loaded)."""
 
 
 def _settle(page) -> None:
@@ -128,8 +135,9 @@ def take(out: Path) -> list[Path]:
             written.append(_shot(page, out / "projector_1280x720_lesson.png"))
             page.close()
 
-            # a phone: the bottom sheet
+            # a phone: the bottom sheet closed once the page is up (its bar peeks), the arm in full view
             page = _page(browser, 390, 844, app.url, 0, is_mobile=True, has_touch=True, device_scale_factor=2)
+            page.wait_for_function(PHONE_SHEET_CLOSED, timeout=WAIT_MS)
             written.append(_shot(page, out / "phone_390x844.png"))
             page.close()
         finally:

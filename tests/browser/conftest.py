@@ -74,6 +74,16 @@ def app():
 
 
 @pytest.fixture(scope="module")
+def planar_app():
+    """The app started on the planar 2R (each tab its own state)."""
+    try:
+        with app_process.running_app(robot="planar2r") as running:
+            yield running
+    except app_process.AppStartError as error:
+        pytest.fail(str(error), pytrace=False)
+
+
+@pytest.fixture(scope="module")
 def presenter_app():
     """The app in presenter mode; ``.token`` is the printed presenter token."""
     try:

@@ -11,21 +11,11 @@ import pytest
 
 import robots
 from app import dyn_model
-from tests.support import app_process
 from tests.support.browser import TIMEOUT_MS, TRACEBACK, click_button, open_app, open_tab, page_text
 
 pytestmark = pytest.mark.browser
 
 PLANAR = robots.load("planar2r")
-
-
-@pytest.fixture(scope="module")
-def planar_app():
-    try:
-        with app_process.running_app(robot="planar2r") as running:
-            yield running
-    except app_process.AppStartError as error:
-        pytest.fail(str(error), pytrace=False)
 
 
 def _click(page, name: str) -> None:

@@ -47,17 +47,6 @@ def _offenders(page, where: str) -> list[str]:
     return [f"{where}: {t.strip()[:120]!r}" for t in texts if BAD.search(t)]
 
 
-@pytest.fixture(scope="module")
-def planar_app():
-    from tests.support import app_process
-
-    try:
-        with app_process.running_app(robot="planar2r") as running:
-            yield running
-    except app_process.AppStartError as error:
-        pytest.fail(str(error), pytrace=False)
-
-
 def test_no_raw_underscores_or_lc_names_in_the_notebook(planar_app, new_page):
     page = new_page(width=1600, height=1000)
     open_app(page, planar_app.url, sliders=PLANAR.n)

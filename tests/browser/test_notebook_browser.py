@@ -35,6 +35,7 @@ from tests.support.browser import (
     page_text,
     slider_labels,
     slider_row,
+    until,
     wait_slider_count,
 )
 
@@ -230,15 +231,6 @@ def test_a_new_tab_without_a_name_starts_with_nothing_solved(planar_app, new_pag
     assert re.search(r"0 of \d+ exercises solved", text), text[-500:]
 
 
-def _until(page, predicate, what: str, timeout_ms: int = WAIT_MS) -> None:
-    """Wait (polling the page's event loop) until ``predicate()`` holds."""
-    for _ in range(timeout_ms // 250):
-        if predicate():
-            return
-        page.wait_for_timeout(250)
-    raise AssertionError(f"not seen within {timeout_ms / 1000:g} s: {what}")
-
-
 def test_lesson_2_correct_table_draws_the_students_arm_and_counts(planar_app, new_page):
     library = load_library()
     ex = library.exercises["three_link_table"]
@@ -255,7 +247,7 @@ def test_lesson_2_correct_table_draws_the_students_arm_and_counts(planar_app, ne
     click_button(page, "Check")
     page.wait_for_function("() => { const f = document.querySelector('.dh-feedback'); "
                            "return f && f.innerText.includes('Correct'); }", timeout=WAIT_MS)
-    _until(page, lambda: "your table" in scene.labels(), "the student's arm and its label in the 3D view")
+    until(page, lambda: "your table" in scene.labels(), "the student's arm and its label in the 3D view")
     arm = [n for n, v in scene.nodes().items() if v["type"] == "LineSegmentsMessage" and scene.shown(n)
            and n.startswith("/views/lesson/")]
     assert arm, "no line drawing of the student's arm"
@@ -273,14 +265,14 @@ def test_switching_robot_leaves_nothing_of_the_previous_robots_views(planar_app,
     from robots.drives import drives as drive_models
 
     drives = {d.title for d in drive_models()}       # each drawing carries its title as a 3D label
-    _until(page, lambda: drives <= set(scene.labels()), "the three drive drawings")
+    until(page, lambda: drives <= set(scene.labels()), "the three drive drawings")
     before = {n for n in scene.nodes() if scene.shown(n)}
     planar_nodes = {n for n in before if n.startswith("/robots/planar2r")}
     assert planar_nodes
     choose_option(page, "Robot", "ur5")
     wait_slider_count(page, 6)
-    _until(page, lambda: any(n.startswith("/robots/ur5/") for n in scene.nodes()), "the UR5's scene")
-    _until(page, lambda: not drives & set(scene.labels()), "the drive drawings removed")
+    until(page, lambda: any(n.startswith("/robots/ur5/") for n in scene.nodes()), "the UR5's scene")
+    until(page, lambda: not drives & set(scene.labels()), "the drive drawings removed")
     left = [n for n in scene.nodes() if n.startswith(("/robots/planar2r", "/views/drives/"))]
     assert left == [], f"nodes of the previous robot's views are still in the scene: {left[:10]}"
     torques = [x for x in slider_labels(page, joints_only=False) if x.startswith("τ")]

@@ -224,6 +224,16 @@ def wait_text_containing(page, needle: str, *also: str, changed_from: str | None
     return text_containing(page, needle, *also)
 
 
+def until(page, predicate, what: str, timeout_ms: int = 120_000) -> None:
+    """Wait, letting the page's event loop run (websocket frames arrive meanwhile), until the Python
+    ``predicate()`` holds; fail naming ``what``."""
+    for _ in range(timeout_ms // 250):
+        if predicate():
+            return
+        page.wait_for_timeout(250)
+    raise AssertionError(f"not seen within {timeout_ms / 1000:g} s: {what}")
+
+
 def page_text(page) -> str:
     """All visible text of the page."""
     return page.evaluate("() => document.body.innerText")
@@ -240,10 +250,11 @@ class SceneWatch:
     so they are not DOM text).  ``attach(page)`` before loading the app.
 
     ``nodes()``: name -> {"type", "visible", "text" (labels)}; a removed node takes its subtree
-    with it, as in viser's client."""
+    with it, as in viser's client.  ``look_at``: every camera look-at point the server sent, in order."""
 
     def __init__(self) -> None:
         self._nodes: dict[str, dict] = {}
+        self.look_at: list[tuple[float, float, float]] = []
 
     @classmethod
     def attach(cls, page) -> "SceneWatch":
@@ -262,6 +273,8 @@ class SceneWatch:
             return
         for m in messages:
             kind, name = m.get("type", ""), m.get("name")
+            if kind == "SetCameraLookAtMessage":
+                self.look_at.append(tuple(float(x) for x in m["look_at"]))
             if not isinstance(name, str):
                 continue
             if kind == "RemoveSceneNodeMessage":
