@@ -56,12 +56,12 @@ def drives_html() -> str:
     blocks = []
     for d in DRIVES:
         mathml = printing.latex_to_mathml("D(q) = " + printing.latex(d.D), display=True)
-        parts = html.escape(d.summary).split("**")
+        parts = mathview.prose_html(d.summary).split("**")
         buys = "".join(f"<b>{p}</b>" if i % 2 else p for i, p in enumerate(parts))
         blocks.append(
             f"<div style='border:1px solid #ddd;border-radius:6px;padding:4px 8px;margin:6px 0'>"
             f"<div class='dh-title'>{html.escape(d.title)}</div>"
-            f"<div style='font-size:0.9em;color:#555'>{html.escape(d.coordinates)} {html.escape(d.motors_text)}</div>"
+            f"<div style='font-size:0.9em;color:#555'>{mathview.prose_html(d.coordinates)} {mathview.prose_html(d.motors_text)}</div>"
             f"<div class='dh-math'>{mathml}</div><div>{buys}</div></div>")
     return "".join(blocks)
 

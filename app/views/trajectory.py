@@ -103,7 +103,7 @@ class TrajectoryView(View):
             self.profile = gui.add_dropdown("Profile", PROFILES, initial_value=PROFILES[0])
             self.duration = gui.add_slider("Duration T [s]", 0.5, 5.0, 0.1, 1.5)
             self.model = gui.add_dropdown("Controller's model", MODELS[:1], initial_value=MODELS[0])
-            self.omega = gui.add_slider("ω [rad/s] (K_p = ω², K_d = 2ω)", 1.0, 30.0, 0.5, 10.0)
+            self.omega = gui.add_slider("ω [rad/s] (gains Kp = ω², Kd = 2ω)", 1.0, 30.0, 0.5, 10.0)
             self.start_button = gui.add_button("Start here")
             self.goal_button = gui.add_button("Goal here")
             self.run_button = gui.add_button("Run")
@@ -221,7 +221,7 @@ class TrajectoryView(View):
         unit = "deg" if all(j == "R" for j in arm.joint_types) else "deg | m"
         self.plots.content = (plot_svg(t, np.asarray(run.q) * conv, title="q(t): motion (solid) and plan (dashed)",
                                        unit=unit, labels=labels, dashed=np.asarray(run.q_d) * conv)
-                              + plot_svg(t, err, title="tracking error e = q_d − q", unit=unit, labels=labels)
+                              + plot_svg(t, err, title="tracking error e: planned minus actual q", unit=unit, labels=labels)
                               + plot_svg(t, np.asarray(run.tau), title="τ commanded",
                                          unit="N m" if all(j == "R" for j in arm.joint_types) else "N m | N",
                                          labels=labels))

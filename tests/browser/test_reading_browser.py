@@ -26,6 +26,7 @@ from tests.support.browser import (
     choose_option,
     open_app,
     open_tab,
+    slider_row,
     until,
     wait_slider_count,
 )
@@ -75,9 +76,28 @@ def test_a_lesson_step_that_changes_robot_or_pose_reframes_the_camera(planar_app
     ur5 = robots.load("ur5")
     size = float(np.linalg.norm(robots.fk(ur5, ur5.home)[:, :3, 3], axis=1).max())   # the arm's own reach
     assert np.linalg.norm(camera.look_at[-1]) <= 1.5 * size, f"the camera looks away from the UR5: {camera.look_at[-1]}"
-    before = len(camera.look_at)
-    choose_option(page, "Step", f"{wrist_step + 1}. {lesson.steps[wrist_step].title}")  # same robot, new pose
-    until(page, lambda: len(camera.look_at) > before, "a camera move after the step's new pose")
+    # the student turns the view away (a drag on the canvas orbits the camera) ...
+    box = page.locator("canvas").first.bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(x + 25 * k, y + 5 * k)
+    page.mouse.up()
+    page.wait_for_timeout(1500)   # the client reports its camera (throttled); not a timing assertion
+    before = len(camera.camera_position)
+    # ... and the next step (same robot, a new pose) brings the arm back into view
+    choose_option(page, "Step", f"{wrist_step + 1}. {lesson.steps[wrist_step].title}")
+    until(page, lambda: len(camera.camera_position) > before, "a camera move after the step's new pose")
+
+
+def _open_folder(title, row) -> bool:
+    """Click the folder's title unless ``row`` (a widget in it) is already visible; True once it is."""
+    if row.count() and row.first.evaluate("e => e.checkVisibility() && e.getBoundingClientRect().height > 0"):
+        return True
+    title.evaluate("e => e.scrollIntoView({block: 'center'})")
+    title.click(force=True, timeout=TIMEOUT_MS)
+    return False
 
 
 def test_projector_text_size_sets_larger_math_that_is_not_clipped(planar_app, new_page):
@@ -91,9 +111,9 @@ def test_projector_text_size_sets_larger_math_that_is_not_clipped(planar_app, ne
         return {font: m ? parseFloat(getComputedStyle(m).fontSize) : 0, right: r.right, notebook: nb.right,
                 scroll: b.scrollWidth, client: b.clientWidth, overflow: getComputedStyle(b).overflowX}; })"""
     desk = page.evaluate(sizes)
-    folder = page.get_by_text("View", exact=True).first      # the View folder starts closed
-    folder.evaluate("e => e.scrollIntoView({block: 'center'})")
-    folder.click(force=True, timeout=TIMEOUT_MS)
+    row = slider_row(page, "Text size")                         # in the View folder, which starts closed
+    title = page.locator("xpath=//*[normalize-space(text())='View']").first
+    until(page, lambda: _open_folder(title, row), "the View folder open", timeout_ms=TIMEOUT_MS)
     projector = next(name for name in TEXT_SIZES if name.startswith("projector"))
     choose_option(page, "Text size", projector)
     factor = TEXT_SIZES[projector]

@@ -250,11 +250,13 @@ class SceneWatch:
     so they are not DOM text).  ``attach(page)`` before loading the app.
 
     ``nodes()``: name -> {"type", "visible", "text" (labels)}; a removed node takes its subtree
-    with it, as in viser's client.  ``look_at``: every camera look-at point the server sent, in order."""
+    with it, as in viser's client.  ``look_at`` / ``camera_position``: every camera look-at point and
+position the server sent, in order."""
 
     def __init__(self) -> None:
         self._nodes: dict[str, dict] = {}
         self.look_at: list[tuple[float, float, float]] = []
+        self.camera_position: list[tuple[float, float, float]] = []
 
     @classmethod
     def attach(cls, page) -> "SceneWatch":
@@ -275,6 +277,8 @@ class SceneWatch:
             kind, name = m.get("type", ""), m.get("name")
             if kind == "SetCameraLookAtMessage":
                 self.look_at.append(tuple(float(x) for x in m["look_at"]))
+            elif kind == "SetCameraPositionMessage":
+                self.camera_position.append(tuple(float(x) for x in m["position"]))
             if not isinstance(name, str):
                 continue
             if kind == "RemoveSceneNodeMessage":
