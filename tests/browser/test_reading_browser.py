@@ -115,7 +115,9 @@ def test_projector_text_size_sets_larger_math_that_is_not_clipped(planar_app, ne
     title = page.locator("xpath=//*[normalize-space(text())='View']").first
     until(page, lambda: _open_folder(title, row), "the View folder open", timeout_ms=TIMEOUT_MS)
     projector = next(name for name in TEXT_SIZES if name.startswith("projector"))
-    choose_option(page, "Text size", projector)
+    # a plain (not forced) click: Playwright waits until the folder has finished opening
+    row.locator("input.mantine-Select-input").click(timeout=TIMEOUT_MS)
+    page.get_by_role("option", name=projector, exact=True).click(timeout=TIMEOUT_MS)
     factor = TEXT_SIZES[projector]
     page.wait_for_function("([f, desk]) => { const m = document.querySelector('.dh-step .dh-math math');"
                            " return m && parseFloat(getComputedStyle(m).fontSize) >= f * desk - 0.5; }",
