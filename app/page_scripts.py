@@ -1,4 +1,4 @@
-"""The little JavaScript the page runs for us: scrolling something into view, and the 3D view's 40 %.
+"""The little JavaScript the page runs for us: scrolling into view, the 3D view's 40 %, the followed tab.
 
 viser cannot scroll the page or limit a docked panel's width from the server, and the markup of
 ``gui.add_html`` is set as innerHTML, where a ``<script>`` would not run; an image that fails to
@@ -23,15 +23,46 @@ grips on their inner edges, whose drag reads ``clientX`` of the window's ``point
 
 ``tests/browser/test_layout_browser.py`` drags the notebook's edge and checks the canvas.
 
+Presenter mode makes followers show the presenter's notebook tab (Lesson / Derivation / Matrices
+...).  viser 1.1 has no server-side call that selects a panel's tab, and the server never hears
+which tab a person clicked, so both halves run in the page:
+
+* :func:`report_tab_html` (the presenter's page): every 0.25 s it looks at the notebook's tab
+  strip and, when another tab became the selected one, writes its title into a viser text field
+  the way typing does (React's ``input`` event), so viser sends it to the server like any edit;
+  :func:`hidden_field_css` hides that field's row.  The server shares the title with every follower.
+* :func:`select_tab_html` (a follower's page): selects the tab with that title the way the keyboard
+  does (Enter on the tab), retrying for up to 10 s while the page is still being built.
+
+What the tab scripts rely on (viser 1.1.1, ``client/src/dock/TabGroupFrame.tsx``,
+``components/common.tsx``): a panel's tab strip is a ``[role=tablist]`` whose ``[role=tab]``
+children carry ``aria-selected`` and a ``title`` attribute = the tab's title; Enter on a tab
+activates it (``tabListKeyDown`` -> ``activateTab``); a text field's ``<label for=UUID>`` sits in a
+``.mantine-Flex-root`` row beside its ``<input>``, and that row's outer ``div`` is the field's box.
+The notebook's strip is the one holding the ``anchor`` tab (the Lesson view's, the notebook's
+first).  On a viser laid out differently the scripts find nothing and do nothing (no console
+error): followers just keep their own tab.  ``tests/browser/test_classroom_browser.py`` checks
+them in Chromium.
+
+This is the one module of app/ with JavaScript that knows viser's page (written for viser
+:data:`VISER_VERSION`); nothing else may depend on viser's DOM.
+
 >>> on_mount("console.log(1)").startswith("<img")
+True
+>>> "Derivation" in select_tab_html("Derivation", 3) and "onerror" in select_tab_html("Derivation", 3)
 True
 """
 
 from __future__ import annotations
 
 import html
+import json
 
-__all__ = ["CANVAS_GUARD", "MIN_CANVAS_SHARE", "on_mount", "scroll_into_view"]
+__all__ = ["CANVAS_GUARD", "MIN_CANVAS_SHARE", "VISER_VERSION", "hidden_field_css", "on_mount", "report_tab_html",
+           "scroll_into_view", "select_tab_html"]
+
+VISER_VERSION = "1.1.1"
+"""The viser version these scripts were written for and tested with."""
 
 MIN_CANVAS_SHARE = 0.4
 """The 3D view keeps at least this share of the window width (the two docked regions share the rest)."""
@@ -117,3 +148,61 @@ CANVAS_GUARD = on_mount("(() => {" + " ".join(
     line.strip() for line in _GUARD_JS.strip().splitlines()) % {"share": MIN_CANVAS_SHARE} + "})()")
 """Markup that installs the canvas guard once per page (see the module docstring); harmless when
 mounted again (it checks ``window.dhCanvasGuard``)."""
+
+
+# ------------------------------------------------------------------ the followed notebook tab
+
+_TABS = ("const tabs = [...document.querySelectorAll('[role=tablist]')]"
+         ".filter(s => [...s.querySelectorAll('[role=tab]')].some(t => t.title === A))"
+         ".flatMap(s => [...s.querySelectorAll('[role=tab]')]);")
+"""JavaScript: ``tabs``, every tab button of the strip(s) holding the anchor tab ``A``."""
+
+_REPORT = ("if (!window.__dhTabReport) { window.__dhTabReport = {last: null}; setInterval(() => {"
+           " const st = window.__dhTabReport; const A = st.anchor; " + _TABS +
+           " const on = tabs.filter(t => t.getAttribute('aria-selected') === 'true').map(t => t.title);"
+           " const title = on.find(t => !(st.seen || []).includes(t)) || (st.last === null ? on[0] : undefined);"
+           " if (title === undefined || title === st.last) { st.seen = on; return; }"
+           " const label = document.querySelector('label[for=\"' + CSS.escape(st.uuid) + '\"]');"
+           " const row = label && label.closest('.mantine-Flex-root');"
+           " const input = row && row.querySelector('input');"
+           " if (!input) return;"   # not rendered yet: the next tick tries again
+           " Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set.call(input, title);"
+           " input.dispatchEvent(new Event('input', {bubbles: true})); st.last = title; st.seen = on;"
+           " }, 250); }"
+           " window.__dhTabReport.uuid = {uuid}; window.__dhTabReport.anchor = {anchor}; window.__dhTabReport.last = null;")
+
+_SELECT = ("const want = {title}, A = {anchor}; let tries = 0; const go = () => {"
+           " if (window.__dhTabWant !== {nonce}) return; " + _TABS +
+           " const tab = tabs.find(t => t.title === want);"
+           " if (tab) { if (tab.getAttribute('aria-selected') === 'true') { window.__dhTabDone = {nonce}; return; }"
+           " tab.dispatchEvent(new KeyboardEvent('keydown', {key: 'Enter', bubbles: true, cancelable: true}));"
+           " if (++tries > 5) return; }"
+           " else if (++tries > 50) return;"
+           " setTimeout(go, 200); };"
+           " if (window.__dhTabDone !== {nonce}) { window.__dhTabWant = {nonce}; go(); }")
+"""(A request runs once: markup that viser mounts again, e.g. a re-opened panel, does not re-select.)"""
+
+
+def report_tab_html(uuid: str, anchor: str) -> str:
+    """The presenter page's reporter: the title of the notebook tab selected there goes into the
+    (hidden) text field whose wire id is ``uuid``, each time another tab is selected (and once at
+    the start).  ``anchor``: a tab title of the notebook's strip."""
+    js = _REPORT.replace("{uuid}", json.dumps(uuid)).replace("{anchor}", json.dumps(anchor))
+    return on_mount(js)
+
+
+def select_tab_html(title: str, nonce: int, anchor: str = "Lesson") -> str:
+    """A follower page's selector: select the notebook tab titled ``title`` (nothing if there is
+    none).  ``nonce``: a new number for every request (the same markup would not run again; a newer
+    request stops an older one's retries)."""
+    js = (_SELECT.replace("{title}", json.dumps(title)).replace("{anchor}", json.dumps(anchor))
+          .replace("{nonce}", str(int(nonce))))
+    return on_mount(js)
+
+
+def hidden_field_css(uuid: str) -> str:
+    """A ``<style>`` that hides the row (box) of the viser field whose label points at ``uuid``;
+    the field stays in the page, so a script can still type into it."""
+    uuid = "".join(ch for ch in uuid if ch.isalnum() or ch in "-_")  # (no escaping inside <style>)
+    return ("<style>div:has(> .mantine-Flex-root > div > p > label[for=\"" + uuid + "\"])"
+            "{display:none!important}</style>")

@@ -213,11 +213,11 @@ if __name__ == "__main__":  # pragma: no cover
 
 
 def test_the_presenters_notebook_tab_reaches_following_tabs_only():
-    """What the page scripts of app/notebook_js.py exchange, over the wire: the presenter's page
+    """What the page scripts of app/page_scripts.py exchange, over the wire: the presenter's page
     writes the tab it shows into its hidden field; every following tab is sent the script that
     selects that tab, a tab working alone is sent nothing, and it gets the presenter's tab back when
     it follows again.  (tests/browser/test_classroom_browser.py runs the scripts in Chromium.)"""
-    from app.notebook_js import select_tab_html
+    from app.page_scripts import select_tab_html
 
     def asked_for(client, title: str, start: int) -> bool:
         marker = select_tab_html(title, 1).split("onerror=", 1)[1].split("let tries", 1)[0]  # the request's title

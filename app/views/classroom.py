@@ -22,7 +22,7 @@ overlays, pose, the question) travels through the core (:meth:`app.presenter.Pre
 The notebook tab follows too (shared as ``"tab"``, the tab's title): viser cannot select a tab from
 the server nor tell it which tab was clicked, so the presenter's page reports its selected tab into
 a hidden text field and a follower's page selects the tab itself, both by the scripts of
-:mod:`app.notebook_js` (the one place that knows viser's page).  A tab working alone keeps its own.
+:mod:`app.page_scripts` (the one place that knows viser's page).  A tab working alone keeps its own.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-from ..notebook_js import hidden_field_css, report_tab_html, select_tab_html
+from ..page_scripts import hidden_field_css, report_tab_html, select_tab_html
 from ..session import ORDER, Session
 from ..viser_internals import gui_uuid
 from . import View
@@ -100,7 +100,7 @@ class ClassroomView(View):
         self.follow = gui.add_checkbox("Follow the presenter", True, order=ORDER["robot"] + 0.6,
                                        hint="Untick to work alone; tick to come back to the presenter's lesson and arm")
         self.tab_select = gui.add_html("", order=ORDER["robot"] + 0.61)
-        """A follower's page script that selects the presenter's notebook tab (app.notebook_js)."""
+        """A follower's page script that selects the presenter's notebook tab (app.page_scripts)."""
         self.token.on_update(self._typed_in_order)
         self.follow.on_update(g(lambda _e: self._follow_switched()))
         session.on_role(self.show_role)

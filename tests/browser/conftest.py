@@ -21,7 +21,7 @@ if str(REPO) not in sys.path:  # make tests.support importable however pytest wa
     sys.path.insert(0, str(REPO))
 
 from tests.support import app_process  # noqa: E402
-from tests.support.browser import CHROMIUM, TRACEBACK, ConsoleLog, launch  # noqa: E402
+from tests.support.browser import CHROMIUM, TIMEOUT_MS, TRACEBACK, ConsoleLog, launch  # noqa: E402
 
 IGNORED_CONSOLE_ERRORS = ()
 """Substrings of console errors that are not the app's fault (none so far: keep it that way)."""
@@ -110,6 +110,7 @@ def new_page(browser, playwright_instance):
             host = launch(playwright_instance)
             own_browsers.append(host)
         context = host.new_context(viewport={"width": width, "height": height})
+        context.set_default_timeout(TIMEOUT_MS)  # every locator call, not only those that pass a timeout
         contexts.append(context)
         page = context.new_page()
         logs.append(ConsoleLog().attach(page))
