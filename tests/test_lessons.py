@@ -19,6 +19,7 @@ from lessons import BrokenLesson, Lesson, load_lessons, load_library
 from lessons.cli import check_lessons_main
 from lessons.exercises import check_exercise, check_pose, expected_answer, ghost_robot, implied_robot
 from lessons.render import to_html
+from tests.support.lesson_library import library  # noqa: F401 - a pytest fixture
 
 
 def S(names):

@@ -14,6 +14,7 @@ import sympy as sp
 import robots
 from lessons import load_lessons
 from lessons.exercises import check_exercise, expected_answer
+from tests.support.lesson_library import ex, library  # noqa: F401 - pytest fixtures
 
 
 def value(ex, eid):

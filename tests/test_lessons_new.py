@@ -16,6 +16,7 @@ from lessons import load_lessons
 from lessons.exercises import check_exercise, expected_answer
 from robots import symbolic
 from robots.ik import analytic
+from tests.support.lesson_library import ex, library  # noqa: F401 - pytest fixtures
 
 
 def value(ex, eid):

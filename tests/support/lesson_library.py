@@ -1,4 +1,7 @@
-"""Fixtures shared by the lesson tests: the built-in library, computed once per test run."""
+"""Fixtures shared by the lesson tests: the built-in library, computed once per test run.
+
+A test module takes them with ``from tests.support.lesson_library import ex, library  # noqa: F401``
+(not a tests/conftest.py: with --doctest-modules it would clash with tests/browser/conftest.py)."""
 
 from __future__ import annotations
 
