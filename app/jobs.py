@@ -51,7 +51,12 @@ class Jobs:
 
     # ------------------------------------------------------------------ guarding callbacks
     def report(self, exc: BaseException, where: str) -> None:
-        """Log ``exc`` with its traceback and show "Error: ..." in the tab's status line."""
+        """Log ``exc`` with its traceback and show "Error: ..." in the tab's status line.  A tab that
+        has closed meanwhile (its widgets and scene nodes are being removed under a late callback)
+        has nobody to show it to: that is logged at debug level only."""
+        if self._closed():
+            log.debug("error in %s after its tab closed:\n%s", where, "".join(traceback.format_exception(exc)))
+            return
         log.error("error in %s:\n%s", where, "".join(traceback.format_exception(exc)))
         try:
             self._status(f"Error: {exc}")

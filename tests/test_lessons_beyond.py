@@ -105,6 +105,6 @@ def test_newton_euler_numbers(ex):
     assert p["m2"] * p["g"] == pytest.approx(value(ex, "ne_f2_rest"), abs=5e-4)
     # the lesson's pose is the exercise's state, in degrees
     steps = {s.title: s for lesson in load_lessons() for s in lesson.steps}
-    assert np.allclose(steps["tau by Newton-Euler"].pose, q, atol=1e-5)
+    assert np.allclose(steps["τ by Newton-Euler"].pose, q, atol=1e-5)
     assert check_exercise(ex["ne_omega2"], "q̇1 + q̇2").correct
     assert not check_exercise(ex["ne_omega2"], "qd2").correct
