@@ -83,8 +83,8 @@ def _print_urls(host: str, port: int) -> None:
         print(f"DH classroom running: {url('127.0.0.1', port)}  (Ctrl-C stops; no network address found "
               "besides loopback: students cannot reach it yet)", flush=True)
         return
-    print(f"DH classroom running: {urls[0]}  (Ctrl-C stops)", flush=True)
-    print("students open " + ("any of: " if len(urls) > 1 else "") + "  ".join(urls), flush=True)
+    print(f"students open {'any of: ' if len(urls) > 1 else ''}{'  '.join(urls)}\n"
+          f"DH classroom running: {urls[0]}  (Ctrl-C stops)", flush=True)  # one write: "running" is the last line
 
 
 def _open_course(folder: str | None):

@@ -58,7 +58,7 @@ from __future__ import annotations
 import html
 import json
 
-__all__ = ["CANVAS_GUARD", "MIN_CANVAS_SHARE", "VISER_VERSION", "hidden_field_css", "on_mount", "report_tab_html",
+__all__ = ["CANVAS_GUARD", "MIN_CANVAS_SHARE", "SEND_GUARD", "VISER_VERSION", "hidden_field_css", "on_mount", "report_tab_html",
            "scroll_into_view", "select_tab_html"]
 
 VISER_VERSION = "1.1.1"
@@ -148,6 +148,69 @@ CANVAS_GUARD = on_mount("(() => {" + " ".join(
     line.strip() for line in _GUARD_JS.strip().splitlines()) % {"share": MIN_CANVAS_SHARE} + "})()")
 """Markup that installs the canvas guard once per page (see the module docstring); harmless when
 mounted again (it checks ``window.dhCanvasGuard``)."""
+
+
+# ------------------------------------------------------------------ no edit lost on the way to the server
+
+_SEND_JS = """
+if (window.dhSendGuard) return;
+window.dhSendGuard = true;
+const sent = new Map(), touched = new Map();
+const hook = () => { const m = window.__viserMutable;
+  if (!m || typeof m.sendMessage !== 'function' || m.sendMessage.dhWrapped) return;
+  const send = m.sendMessage;
+  const wrapped = msg => { if (msg && msg.type === 'GuiUpdateMessage' && msg.updates && 'value' in msg.updates)
+    sent.set(msg.uuid, msg.updates.value); return send(msg); };
+  wrapped.dhWrapped = true; m.sendMessage = wrapped; };
+const rowOf = t => { let f = t && t.closest ? t.closest('.mantine-Flex-root') : null;
+  while (f) { const l = f.querySelector('label[for]'); if (l) return [l.htmlFor, f];
+    f = f.parentElement ? f.parentElement.closest('.mantine-Flex-root') : null; } return null; };
+const shown = row => { const thumb = row.querySelector('[role=slider]');
+  if (thumb) { const v = parseFloat(thumb.getAttribute('aria-valuenow')); return Number.isFinite(v) ? v : undefined; }
+  const box = row.querySelector('input[type=checkbox]'); if (box) return box.checked;
+  const text = row.querySelector('textarea, input.mantine-TextInput-input, input.mantine-Select-input');
+  return text ? text.value : undefined; };
+const typed = (t, row) => { if (t.type === 'checkbox') return t.checked;
+  if (row.querySelector('[role=slider]')) { const v = parseFloat(t.value); return Number.isFinite(v) ? v : undefined; }
+  if (t.tagName === 'TEXTAREA' || (t.classList && t.classList.contains('mantine-TextInput-input'))) return t.value;
+  return undefined; };
+const same = (a, b) => typeof a === 'number' && typeof b === 'number' ?
+  Math.abs(a - b) <= 1e-9 * Math.max(1, Math.abs(b)) : a === b;
+const flush = except => { const m = window.__viserMutable; if (!m || typeof m.sendMessage !== 'function') return;
+  for (const [uuid, e] of [...touched]) { if (uuid === except) continue; touched.delete(uuid);
+    const now = e.row.isConnected ? shown(e.row) : undefined;
+    if (now === undefined) continue;
+    const v = e.want !== undefined ? e.want : now;
+    if (e.want !== undefined ? !same(now, v) : same(e.before, now)) continue;
+    if (sent.has(uuid) && same(sent.get(uuid), v)) continue;
+    m.sendMessage({type: 'GuiUpdateMessage', uuid: uuid, updates: {value: v}}); } };
+let due = null;
+const later = () => { clearTimeout(due); due = setTimeout(() => { hook(); flush(null); }, 150); };
+const seen = ev => { hook(); const found = rowOf(ev.target); flush(found ? found[0] : null);
+  if (found) { const [uuid, row] = found, old = touched.get(uuid);
+    const want = ev.type === 'input' || ev.type === 'change' ? typed(ev.target, row) : undefined;
+    if (want !== undefined) touched.set(uuid, {row: row, want: want});
+    else if (!old) touched.set(uuid, {row: row, before: shown(row)}); }
+  later(); };
+for (const type of ['pointerdown', 'keydown', 'input', 'change']) window.addEventListener(type, seen, true);
+"""
+
+SEND_GUARD = on_mount("(() => {" + " ".join(line.strip() for line in _SEND_JS.strip().splitlines()) + "})()")
+"""Markup that makes sure every edit reaches the server (see below); harmless when mounted again.
+
+viser 1.1's page sends the edits of one panel through one 50 ms throttle that keeps only the
+latest message (``client/src/ControlPanel/Generated.tsx``, ``WebsocketUtils.ts``): a value set in
+one input less than 50 ms after another input's was shown on the page and never sent, so the arm
+stayed where the server had it while the box showed the new number (typing six joint angles in a
+row, or an answer followed at once by Check).  The guard wraps ``window.__viserMutable.sendMessage``
+(which viser exposes for tests) to note the last value sent per input, remembers the inputs the
+person touched, and before any next action (a press, a key, an edit elsewhere: in the capture
+phase, so before viser's own handler) and 150 ms after the last one, sends the shown value of a
+touched input whose last sent value differs, in the order they were made.  Sliders (the thumb's
+``aria-valuenow``), checkboxes, text fields, text areas and dropdowns; a row is the
+``.mantine-Flex-root`` holding the input's ``<label for=UUID>``.  An input that was never sent
+(the server's own values) is left alone.  Checked by
+``tests/browser/test_beyond_browser.py::test_six_joint_angles_typed_in_a_row_all_reach_the_arm``."""
 
 
 # ------------------------------------------------------------------ the followed notebook tab

@@ -72,8 +72,9 @@ class ControlsView(View):
         """Robots from files (not in ``robots.names()``) shown in this tab, by name."""
         self.robot = gui.add_dropdown("Robot", tuple(robots.names()), initial_value=session.robot.name,
                                       order=ORDER["robot"])
-        self.page_guard = gui.add_html(page_scripts.CANVAS_GUARD, order=ORDER["status"] + 0.5)
-        """Invisible: keeps the 3D view at least 40 % of the window (:data:`app.page_scripts.CANVAS_GUARD`)."""
+        self.page_guard = gui.add_html(page_scripts.CANVAS_GUARD + page_scripts.SEND_GUARD, order=ORDER["status"] + 0.5)
+        """Invisible: keeps the 3D view at least 40 % of the window and every edit on its way to the
+        server (:data:`app.page_scripts.CANVAS_GUARD`, :data:`app.page_scripts.SEND_GUARD`)."""
         self.joints = session.control_folder("Joints", order=ORDER["joints"])
         with self.joints:
             self.home = gui.add_button("Home", order=1000)

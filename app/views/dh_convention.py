@@ -76,7 +76,8 @@ class DhConventionView(View):
         self.choice.on_update(g(lambda _e: self.apply()))
         session.on_robot(self.show_robot)
         session.on_pose(self.redraw, live=True)
-        self.show_robot(session)
+        with session.lock:  # as on a robot switch: a throttled redraw never sees half the nodes
+            self.show_robot(session)
 
     @property
     def other(self) -> robots.Robot:

@@ -101,7 +101,8 @@ class EllipsoidsView(View):
             s.on_update(g(self._on_slider))
         session.on_robot(self.show_robot)
         session.on_pose(self.redraw, throttled=True)
-        self.show_robot(session)
+        with session.lock:  # as on a robot switch: a throttled redraw never sees half the nodes
+            self.show_robot(session)
 
     # ------------------------------------------------------------------ public
     @property

@@ -35,7 +35,8 @@ class IkView(View):
         session.on_robot(self.show_robot)
         session.on_pose(self.follow_tool, live=True)
         session.on_role(self.show_role)
-        self.show_robot(session)
+        with session.lock:  # as on a robot switch: a throttled redraw never sees half the nodes
+            self.show_robot(session)
 
     @property
     def target(self):

@@ -91,7 +91,8 @@ class IkGhostsView(View):
         self.check_button.on_click(g(lambda _e: self.check_pick()))
         session.on_robot(self.show_robot)
         session.on_pose(self.redraw, throttled=True)
-        self.show_robot(session)
+        with session.lock:  # as on a robot switch: a throttled redraw never sees half the nodes
+            self.show_robot(session)
 
     # ------------------------------------------------------------------ public
     def show(self, on: bool) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 import robots
@@ -127,3 +128,21 @@ def test_presenter_drives_and_follower_follows(presenter_app, new_page):
     wait_slider_value(follower, LABELS[4], 0.0)
     wait_text_containing(follower, READOUT, "singular", "wrist")  # the follower's readout follows too
     _assert_no_traceback(follower)
+
+
+def test_six_joint_angles_typed_in_a_row_all_reach_the_arm(app, new_page):
+    """viser's page sends one panel's edits through a 50 ms throttle that keeps only the latest
+    message: six boxes typed in a row (faster than a person, as a test script or a paste does) must
+    still all reach the server (``app.page_scripts.SEND_GUARD``).  The readout is the server's: its
+    det J is that of all six angles, computed here from the robot file."""
+    page = new_page()
+    before = _open(page, app.url)
+    pose_deg = (20.0, -100.0, 80.0, -60.0, -70.0, 30.0)
+    for label, value in zip(LABELS, pose_deg):   # no wait in between: each edit within ms of the last
+        box = slider_row(page, label).locator("input.mantine-NumberInput-input")
+        box.fill(f"{value:g}")
+        box.press("Enter")
+    det = float(np.linalg.det(robots.jacobian(UR5, np.radians(pose_deg))))
+    after = wait_text_containing(page, READOUT, f"det J = {det:.4g}", changed_from=before)
+    assert [slider_value(page, label) for label in LABELS] == pytest.approx(pose_deg), after
+    _assert_no_traceback(page)

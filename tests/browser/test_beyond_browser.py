@@ -28,7 +28,8 @@ def _until(page, predicate, what: str, timeout_ms: int = WAIT_MS) -> None:
         if predicate():
             return
         page.wait_for_timeout(250)
-    raise AssertionError(f"not seen within {timeout_ms / 1000:g} s: {what}")
+    raise AssertionError(f"not seen within {timeout_ms / 1000:g} s: {what}; the page's text ends:\n"
+                         + page_text(page)[-1500:])
 
 
 def _tick(page, label: str) -> None:
@@ -88,7 +89,6 @@ def _visible_text(page, needle: str) -> bool:
     }""", needle)
 
 
-@pytest.mark.xfail(strict=False, reason="quarantined again: the statics line with the torques of the picked pose was not seen within 120 s in the session-4 fresh-clone run and once alone; not yet explained (closing note of session 4); the same readout is checked over the wire in tests/test_app_beyond.py")
 def test_ik_ghosts_ellipsoids_and_statics_on_the_ur5(app, new_page):
     page = new_page(width=1600, height=1000)
     scene = SceneWatch.attach(page)

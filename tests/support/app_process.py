@@ -30,6 +30,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 _URL = re.compile(r"(https?://[\w.\-\[\]:]+:\d+)")
 _TOKEN = re.compile(r"presenter token:\s*(\S+)", re.IGNORECASE)
+_APP_READY = "DH classroom running: "  # the app's own line, printed after viser's banner and the server start
 
 
 class AppStartError(RuntimeError):
@@ -122,7 +123,8 @@ def running_app(
                 url = match.group(1).replace("0.0.0.0", "127.0.0.1")
             if presenter and token is None and (match := _TOKEN.search(text)):
                 token = match.group(1)
-            if url is not None and (token is not None or not presenter) and _http_ok(url):
+            announced = module != "app" or _APP_READY in text  # viser's banner comes first: wait for ours
+            if url is not None and announced and (token is not None or not presenter) and _http_ok(url):
                 break
             if process.poll() is not None:
                 time.sleep(0.2)  # let the reader drain the last lines
