@@ -23,14 +23,15 @@ grips on their inner edges, whose drag reads ``clientX`` of the window's ``point
 
 ``tests/browser/test_layout_browser.py`` drags the notebook's edge and checks the canvas.
 
-Presenter mode makes followers show the presenter's notebook tab (Lesson / Derivation / Matrices
-...).  viser 1.1 has no server-side call that selects a panel's tab, and the server never hears
-which tab a person clicked, so both halves run in the page:
+The server keeps which notebook tab each page shows (``Session.shown_tab``: work for a tab nobody
+sees can wait), and presenter mode makes followers show the presenter's tab (Lesson / Derivation /
+Matrices ...).  viser 1.1 has no server-side call that selects a panel's tab, and the server never
+hears which tab a person clicked, so both halves run in the page:
 
-* :func:`report_tab_html` (the presenter's page): every 0.25 s it looks at the notebook's tab
-  strip and, when another tab became the selected one, writes its title into a viser text field
-  the way typing does (React's ``input`` event), so viser sends it to the server like any edit;
-  :func:`hidden_field_css` hides that field's row.  The server shares the title with every follower.
+* :func:`report_tab_html` (every page): every 0.25 s it looks at the notebook's tab strip and,
+  when another tab became the selected one, writes its title into a viser text field the way
+  typing does (React's ``input`` event), so viser sends it to the server like any edit;
+  :func:`hidden_field_css` hides that field's row.  The presenter's is shared with every follower.
 * :func:`select_tab_html` (a follower's page): selects the tab with that title the way the keyboard
   does (Enter on the tab), retrying for up to 10 s while the page is still being built.
 
@@ -247,7 +248,7 @@ _SELECT = ("const want = {title}, A = {anchor}; let tries = 0; const go = () => 
 
 
 def report_tab_html(uuid: str, anchor: str) -> str:
-    """The presenter page's reporter: the title of the notebook tab selected there goes into the
+    """A page's reporter: the title of the notebook tab selected there goes into the
     (hidden) text field whose wire id is ``uuid``, each time another tab is selected (and once at
     the start).  ``anchor``: a tab title of the notebook's strip."""
     js = _REPORT.replace("{uuid}", json.dumps(uuid)).replace("{anchor}", json.dumps(anchor))

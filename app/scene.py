@@ -298,24 +298,52 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
 
     dh_overlays = []
     for i, row in enumerate(arm.dh, start=1):
-        sub = str(i).translate(_SUBSCRIPT)
-        d_text = f"d{sub} = {_signed(row.d)} m" + (f" + q{_joint_number(arm, i)}" if row.joint == "P" else "")
         seg_d = scene.add_line_segments(f"{prefix}/frame{i - 1}/dh_d", np.array([[[0, 0, 0], [0, 0, row.d]]], dtype=float),
                                         D_COLOR, thickness=5.0, thickness_units="screen", visible=False)
-        # A zero d_i sits on frame i-1's origin: label it below-right (the frame label is above it).
-        lab_d = scene.add_label(f"{prefix}/frame{i - 1}/dh_d_label", d_text, position=(0.0, 0.0, row.d / 2.0),
-                                anchor="center-left" if abs(row.d) > 1e-9 else "top-left", visible=False)
         seg_a = scene.add_line_segments(f"{prefix}/frame{i}/dh_a", np.array([[[-row.a, 0, 0], [0, 0, 0]]], dtype=float),
                                         A_COLOR, thickness=5.0, thickness_units="screen", visible=False)
-        lab_a = scene.add_label(f"{prefix}/frame{i}/dh_a_label", f"a{sub} = {_signed(row.a)} m", position=(-row.a / 2.0, 0.0, 0.0),
-                                anchor="top-center", visible=False)
-        dh_overlays.append([seg_d, lab_d, seg_a, lab_a])
-
+        group = [seg_d, seg_a]
+        for name, text, position, anchor in dh_row_labels(arm, i):
+            group.append(scene.add_label(f"{prefix}/{name}", text, position=position, anchor=anchor, visible=False))
+        dh_overlays.append(group)
     return RobotScene(arm, root, frames, axes, labels, parts, base_colors, z_lines, dh_overlays,
                       uses_meshes=bool(mesh_parts))
 
 
 _SUBSCRIPT = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+
+
+def dh_row_labels(arm: robots.Robot, i: int) -> list[tuple[str, str, tuple[float, float, float], str]]:
+    """The 3D labels of DH row ``i`` (1..N) as ``(node name under the robot, text, position, anchor)``.
+
+    d_i is labelled at the middle of its segment on z_{i-1} (in frame i-1), a_i at the middle of its
+    segment on x_i (in frame i).  A parameter that is 0 has no segment to label: its value joins the
+    other label ("d₁ = 0.0892 m · a₁ = 0"), so no third label crowds the frame labels {i-1} and {i}
+    there.  A d label extends away from frame i-1's label (frames alternate sides, see
+    :func:`build_robot_scene`).
+
+    >>> [t for _, t, _, _ in dh_row_labels(robots.load("ur5"), 1)]
+    ['d₁ = 0.08916 m · a₁ = 0']
+    >>> [t for _, t, _, _ in dh_row_labels(robots.load("ur5"), 2)]
+    ['a₂ = −0.425 m · d₂ = 0']
+    """
+    row = arm.dh[i - 1]
+    sub = str(i).translate(_SUBSCRIPT)
+    prismatic = row.joint == "P"
+    d_text = f"d{sub} = {_signed(row.d)} m" + (f" + q{_joint_number(arm, i)}" if prismatic else "")
+    a_text = f"a{sub} = {_signed(row.a)} m"
+    d_zero, a_zero = abs(row.d) < 1e-9 and not prismatic, abs(row.a) < 1e-9
+    away = "center-right" if (i - 1) % 2 == 0 else "center-left"   # frame i-1's label is on the other side
+    d_label = (f"frame{i - 1}/dh_d_label", d_text, (0.0, 0.0, row.d / 2.0), away)
+    a_label = (f"frame{i}/dh_a_label", a_text, (-row.a / 2.0, 0.0, 0.0), "top-center")
+    if d_zero and a_zero:
+        return [(f"frame{i - 1}/dh_d_label", f"d{sub} = 0 · a{sub} = 0", (0.0, 0.0, 0.0),
+                 "top-right" if (i - 1) % 2 == 0 else "top-left")]
+    if a_zero:
+        return [(d_label[0], f"{d_text} · a{sub} = 0", d_label[2], d_label[3])]
+    if d_zero:
+        return [(a_label[0], f"{a_text} · d{sub} = 0", a_label[2], a_label[3])]
+    return [d_label, a_label]
 
 
 def _signed(x: float) -> str:

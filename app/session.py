@@ -18,6 +18,9 @@ State (read-only properties):
     ``session.robot`` (:class:`robots.Robot`), ``session.q`` ((n,) float, radians / metres, a copy),
     ``session.pose`` (:class:`Pose`: robot, q, kinematics, singularity readings, shared caches),
     ``session.follower`` (presenter mode: this tab follows and cannot move the arm),
+    ``session.shown_tab`` (the title of the notebook tab the page shows, as its page script reports
+    it - "Lesson" at once on load; None from a client that never reports, e.g. a raw websocket:
+    then every tab counts as shown, ``session.showing(title)``),
     ``session.overlays`` (:class:`Overlays`), ``session.robot_scene`` (:class:`app.scene.RobotScene`,
     the arm's scene tree: read its node handles, do not restyle them - use the calls below).
 Changing things (any thread; every call takes ``session.lock``, re-entrant):
@@ -39,7 +42,8 @@ Subscribing (``on_*`` means subscribe; the handler is a plain method of the view
         presenter move in a follower (must cost microseconds: sliders, readout);  ``throttled``:
         at most every ``THROTTLE_S`` while the arm moves, and once at the final pose (matrices).
     ``on_robot(fn)``, ``on_overlays(fn)``, ``on_role(fn)`` (follower on/off, or the tab became /
-        stopped being the presenter: ``session.presenting``), ``on_close(fn)``.
+        stopped being the presenter: ``session.presenting``), ``on_tab(fn)`` (another notebook tab
+        is shown: ``session.shown_tab``; work for one tab can wait until it is open), ``on_close(fn)``.
 Presenter mode (:mod:`app.presenter`): ``share(key, value)`` hands a value of the presenter's tab
     to every follower (no-op on any other tab); ``on_shared(key, fn)`` subscribes ``fn(session, value)``
     to what the presenter shares under ``key`` ("lesson", "ask" ...; "overlays" and "highlight" are
@@ -90,7 +94,9 @@ from lessons.model import Overlays
 from robots.singularity import highlight as singular_highlight
 
 from .jobs import Jobs
+from .page_scripts import hidden_field_css, report_tab_html
 from .scene import RobotScene, build_robot_scene, frame_camera, quat_wxyz
+from .viser_internals import gui_uuid
 
 if TYPE_CHECKING:  # pragma: no cover
     import viser
@@ -108,6 +114,10 @@ THROTTLE_S = 0.12
 
 ORDER = {"robot": 0, "status": 1, "joints": 10, "singularity": 20, "view": 30, "simulation": 40, "other": 50}
 """Where things sit in the controls panel (top to bottom)."""
+
+FIRST_TAB = "Lesson"
+"""The notebook's first tab (the Lesson view's): shown when a page opens; the page scripts find the
+notebook's tab strip by it."""
 
 NOTEBOOK_FRACTION = 0.37
 """The notebook starts at this share of the window width (the user can resize or collapse it)."""
@@ -187,11 +197,14 @@ class Session:
         self._manual_highlight: dict[int, tuple[int, int, int]] = {}
         self._auto_highlight: tuple = ()
         self._subscribers: dict[str, list[Callable]] = {k: [] for k in
-                                                        ("live", "pose", "throttled", "robot", "overlays", "role", "close")}
+                                                        ("live", "pose", "throttled", "robot", "overlays", "role", "tab",
+                                                         "close")}
         self._last_throttled = 0.0
         self._followed: Pose | None = None
         self._followed_slow: Pose | None = None
         self._shared_handlers: dict[str, list[Callable]] = {}
+        self._shown_tab: str | None = None
+        self._tab_field = None
 
     # ------------------------------------------------------------------ state
     @property
@@ -261,6 +274,39 @@ class Session:
             self.notebook.set_width(notebook)
             gui.main_panel.set_width(controls)
         self._status = gui.add_html(status_html("Ready."), order=ORDER["status"])
+        self._watch_notebook_tab()
+
+    def _watch_notebook_tab(self) -> None:
+        """The page reports the notebook tab it shows into a hidden text field (viser does not tell
+        the server which tab was clicked; :func:`app.page_scripts.report_tab_html`)."""
+        gui = self.gui
+        box = gui.add_text("Notebook tab shown", "", order=ORDER["other"] + 90)
+        uuid = gui_uuid(box)
+        if uuid is None:  # viser changed: never reported, every tab counts as shown
+            log.warning("viser changed: the notebook tab shown is not reported (followers keep their own tab)")
+            box.remove()
+            return
+        gui.add_html(hidden_field_css(uuid) + report_tab_html(uuid, FIRST_TAB), order=ORDER["other"] + 90.1)
+        box.on_update(self.guard(lambda _e: self.tab_shown(box.value)))
+        self._tab_field = box
+
+    def tab_shown(self, title: str) -> None:
+        """The page shows notebook tab ``title`` now (its report arrives in the hidden field; a test may
+        call this as the page would)."""
+        with self.lock:
+            if not title or title == self._shown_tab or self.closed:
+                return
+            self._shown_tab = title
+            self._notify("tab")
+
+    @property
+    def shown_tab(self) -> str | None:
+        """The title of the notebook tab the page shows (None: not reported, treat every tab as shown)."""
+        return self._shown_tab
+
+    def showing(self, title: str) -> bool:
+        """Whether the page shows notebook tab ``title`` (True when that cannot be known)."""
+        return self._shown_tab is None or self._shown_tab == title
 
     def notebook_tab(self, title: str, icon: Any = None):
         """A new tab of the notebook (``with tab: session.gui.add_...``)."""
@@ -286,6 +332,9 @@ class Session:
 
     def on_role(self, fn: Callable[["Session"], None]) -> None:
         self._subscribers["role"].append(fn)
+
+    def on_tab(self, fn: Callable[["Session"], None]) -> None:
+        self._subscribers["tab"].append(fn)
 
     def on_close(self, fn: Callable[["Session"], None]) -> None:
         self._subscribers["close"].append(fn)

@@ -177,7 +177,29 @@ def run() -> list[dict]:
                 bare_readout.content = _readout(q_deg)
             encode()
 
-        for fn in (bare, full, one_joint, matrices, ik_step, follow_one, bare_follow_one):  # warm up caches
+        def own_one():
+            # own-arm mode at 10 Hz: the tab's slider move, its throttled pass (which runs on about
+            # every update at 10 Hz: THROTTLE_S = 0.12 s), and the encoding of what it queued
+            i = counter["i"] = (counter["i"] + 1) % len(Q)
+            q = np.array(Q[i])
+            with session.lock:
+                session.set_pose(q, origin=controls)
+                session.run_throttled()
+            encode()
+
+        def bare_own_one():
+            i = counter["i"] = (counter["i"] + 1) % len(Q)
+            q = Q[i]
+            q_deg = [_m.degrees(x) for x in q]
+            with client.atomic():
+                frame.position = (0.1 * q[0], 0.1 * q[1], 0.1 * q[2])
+                frame.wxyz = (_m.cos(q[4] / 2), 0.0, _m.sin(q[4] / 2), 0.0)
+                bare_frame1.wxyz = (_m.cos(q[0] / 2), 0.0, 0.0, _m.sin(q[0] / 2))
+                bare_readout.content = _readout(q_deg)
+            encode()
+
+        for fn in (bare, full, one_joint, matrices, ik_step, follow_one, bare_follow_one, own_one,
+                   bare_own_one):  # warm up caches
             for _ in range(50):
                 fn()
         recorded.clear()
@@ -191,6 +213,12 @@ def run() -> list[dict]:
             t_follow.append(_best_of(follow_one))
             t_bare_follow.append(_best_of(bare_follow_one))
         t_follow, t_bare_follow = min(t_follow), min(t_bare_follow)
+        t_own, t_bare_own = [], []
+        session.tab_shown("Lesson")   # what the page reports once loaded (raw and in-process tabs never do)
+        for _ in range(3):
+            t_own.append(_best_of(own_one, number=50))
+            t_bare_own.append(_best_of(bare_own_one, number=50))
+        t_own, t_bare_own = min(t_own), min(t_bare_own)
         conn.queue_message = queue_message
     finally:
         if "cm" in stack_holder:
@@ -214,6 +242,11 @@ def run() -> list[dict]:
          "note": "per follower, the presenter moving q1: Session.follow with the shared Pose (6 frame poses, the q1 "
                  "slider, the readout) + encoding its messages as viser does; baseline: bare viser's follower update "
                  "(tests/support/bare_viser.py: 6 slider values, 2 frame poses, the readout) encoded the same way"},
+        {"name": "own_arm_update_with_throttled_pass", "value": t_own * 1e6, "unit": "us",
+         "baseline": t_bare_own * 1e6, "ratio": t_own / t_bare_own,
+         "note": "own-arm mode, one tab moving every joint at 10 Hz: set_pose + its throttled pass (matrices, the "
+                 "Matrices and Derivation numbers only while their tab is shown: here the Lesson tab, as a page reports at load) + encoding; baseline: "
+                 "bare viser's per-tab update (2 frame poses and the readout) encoded the same way, interleaved"},
     ]
 
 

@@ -65,7 +65,7 @@ def test_ellipsoids_follow_the_svd_and_tau_is_jt_f():
             scale = np.asarray(v.scene_nodes["velocity"].scale, float)
             assert np.allclose(np.sort(scale)[::-1][:2] / v.kv, sig[:2], rtol=1e-6)
             tau = Jv.T @ np.array([0.0, -10.0, 0.0])     # -8.66, 0 N m (lesson 8)
-            assert f"τ1 = {tau[0]:.3f} N m" in v.text.content and "σ_min" in v.text.content
+            assert f"τ<sub>1</sub> = {tau[0]:.3f} N m" in v.text.content and "σ<sub>min</sub>" in v.text.content
             assert abs(tau[0] + 8.660) < 1e-3
             # flattening at the singularity: sigma_min -> 0, the readout says singular
             s.set_pose(np.radians([30, 0]))

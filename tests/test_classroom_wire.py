@@ -231,7 +231,9 @@ def test_the_presenters_notebook_tab_reaches_following_tabs_only():
                 await presenter.set_value(presenter.uuid_of("Presenter token"), app.token)
                 await until(lambda: said(presenter, "You are the presenter"), what="token accepted")
                 field = presenter.uuid_of("Notebook tab shown")  # (hidden in the page by CSS, not by viser)
-                assert not any(m["props"].get("label") == "Notebook tab shown" for m in follower.elements())
+                # every page reports its own tab (session.shown_tab); only the presenter's is shared
+                at = len(presenter.messages)
+                await follower.set_value(follower.uuid_of("Notebook tab shown"), "Drives")
                 await alone.set_value(alone.uuid_of("Follow the presenter"), False)
                 await until(lambda: said(alone, "Working alone"), what="working alone")
                 start = [len(c.messages) for c in (follower, alone)]
@@ -239,6 +241,7 @@ def test_the_presenters_notebook_tab_reaches_following_tabs_only():
                 await until(lambda: asked_for(follower, "Derivation", start[0]), what="follower asked to show Derivation")
                 await asyncio.sleep(1.0)  # (what reached the follower has had time to reach the other tab)
                 assert not asked_for(alone, "Derivation", start[1])
+                assert not asked_for(presenter, "Drives", at) and not asked_for(alone, "Drives", start[1])
                 await presenter.set_value(field, "Class")        # the presenter's own tab: followers keep theirs
                 await presenter.set_value(field, "Matrices")
                 await until(lambda: asked_for(follower, "Matrices", start[0]), what="follower asked to show Matrices")

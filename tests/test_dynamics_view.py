@@ -9,6 +9,7 @@ the drive configurations, hand-derived equations for the instructor example, and
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import threading
@@ -300,42 +301,62 @@ def test_wrap_angles():
 
 
 # ---------------------------------------------------------------------------------- the view on a live session
-def test_view_on_a_live_session_derives_simulates_and_stops_when_the_tab_closes():
-    """In-process app + a raw websocket client (no browser): derive, numbers, drives, simulate, disconnect."""
-    import asyncio
-    import contextlib
-    import socket
+@contextlib.contextmanager
+def _live_tab(robot: str):
+    """An in-process app on ``robot`` with one raw websocket client (no browser): yields
+    ``(session, close_tab)``; ``close_tab()`` disconnects the client, as a closed browser tab does."""
+    import asyncio  # noqa: PLC0415
+    import socket  # noqa: PLC0415
 
-    from app import server as app_server
-    from app.views import derivation as derivation_view
-    from app.views import drives as drives_view
-    from tests.support.viser_wire import WireClient
-
-    from tests.test_app_unit import _wait
-
-    wait = functools.partial(_wait, timeout=60.0)
+    from app import server as app_server  # noqa: PLC0415
+    from tests.support.viser_wire import WireClient  # noqa: PLC0415
+    from tests.test_app_unit import _wait  # noqa: PLC0415
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    app = app_server.start("127.0.0.1", port, robot="planar2r")
+    app = app_server.start("127.0.0.1", port, robot=robot)
     loop = asyncio.new_event_loop()
     thread = threading.Thread(target=loop.run_forever, daemon=True)
     thread.start()
     stack = contextlib.AsyncExitStack()
+    closed: list[bool] = []
+
+    def close_tab() -> None:
+        if not closed:
+            closed.append(True)
+            asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
+
     try:
         asyncio.run_coroutine_threadsafe(stack.enter_async_context(WireClient.connect(f"http://127.0.0.1:{port}")),
                                          loop).result(30)
-        wait(lambda: len(app.sessions) == 1 and getattr(next(iter(app.sessions.values())), "ready", True))
-        session = next(iter(app.sessions.values()))
+        _wait(lambda: len(app.sessions) == 1 and getattr(next(iter(app.sessions.values())), "ready", True),
+              timeout=60.0)
+        yield next(iter(app.sessions.values())), close_tab
+    finally:
+        close_tab()
+        loop.call_soon_threadsafe(loop.stop)
+        thread.join(5)
+        app.server.stop()
+
+
+def test_view_on_a_live_session_derives_simulates_and_stops_when_the_tab_closes():
+    """In-process app + a raw websocket client (no browser): derive, numbers, drives, simulate, disconnect."""
+    from app.views import derivation as derivation_view
+    from app.views import drives as drives_view
+    from tests.test_app_unit import _wait
+
+    wait = functools.partial(_wait, timeout=60.0)
+    with _live_tab("planar2r") as (session, close_tab):
         view = session.views["derivation"]
         drives = session.views["drives"]
         sim_view = session.views["simulation"]
 
         wait(lambda: view.model is not None)   # the planar 2R's derivation comes on its own
-        assert view.model.title.startswith(PLANAR.title) and "steps" in view.w["message"].content
-        document = view.w["document"].content
-        assert all(f"id='dh-step-{s.number}'" in document for s in view.model.steps)  # every step, at once
+        assert view.model.title.startswith(PLANAR.title)
+        # (the model is set, then the document and the message are laid out: wait for both)
+        wait(lambda: all(f"id='dh-step-{s.number}'" in view.w["document"].content for s in view.model.steps))
+        wait(lambda: "steps" in view.w["message"].content)    # every step, at once
         c121 = next(i for i, s in enumerate(view.model.steps) if s.title == "Christoffel symbol c_121 = c_211")
         with session.lock:
             view.select_step(c121)
@@ -383,13 +404,48 @@ def test_view_on_a_live_session_derives_simulates_and_stops_when_the_tab_closes(
             sim_view.reset(then_play=True)
         wait(lambda: sim_view.sim is not None and sim_view.sim.alive and sim_view.sim.t > 0.1)
         sim = sim_view.sim
-        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)     # the tab closes
+        close_tab()                                                           # the tab closes
         wait(lambda: session.closed)
         wait(lambda: not sim.alive, timeout=10)
-    finally:
-        loop.call_soon_threadsafe(loop.stop)
-        thread.join(5)
-        app.server.stop()
+
+
+def test_the_ur5_numbers_follow_the_pose_only_while_their_notebook_tab_is_shown():
+    """A UR5 tab computes D(q), C, g at the pose for its Derivation tab only while its page shows
+    that tab (``session.shown_tab``, reported by the page); opened later, the tab catches up with the
+    pose it missed.  The numbers are compared with RNEA; the Matrices tab does the same with T."""
+    from tests.test_app_unit import _wait
+
+    wait = functools.partial(_wait, timeout=60.0)
+    ur5 = robots.load("ur5")
+    with _live_tab("ur5") as (session, _close_tab):
+        view = session.views["derivation"]
+        numbers = lambda: view.w["numeric_only"].content  # noqa: E731
+        assert session.shown_tab is None      # a raw client never reports: every tab counts as shown
+        session.tab_shown("Lesson")           # what a page reports once it has loaded
+        before = numbers()
+        q = np.radians([30.0, -60.0, 45.0, -90.0, 20.0, 10.0])
+        session.set_pose(q)
+        time.sleep(0.5)                       # (past the throttle: the refresher has run)
+        assert numbers() == before, "numbers computed for a Derivation tab nobody sees"
+        session.tab_shown("Derivation")       # the page reports the tab the student opened
+        wait(lambda: "30.0°, -60.0°, 45.0°" in numbers())
+        g = dynamics.rnea(ur5, q, np.zeros(6), np.zeros(6))       # g(q): RNEA at rest
+        assert f"<mn>{g[1]:.3f}</mn>".replace("-", "−") in numbers()          # g(q) [N m], 3 decimals
+        session.set_pose(np.radians([0.0, -60.0, 45.0, -90.0, 20.0, 10.0]))   # shown: follows the pose
+        wait(lambda: "(0.0°, -60.0°" in numbers())
+        matrices = session.views["matrices"]
+        T_then = matrices.numeric_T.content
+        session.tab_shown("Matrices")
+        shown = numbers()
+        session.set_pose(q)
+        T = robots.fk(ur5, q)[-1]
+        wait(lambda: f"{T[0, 3]:.3f}".replace("-", "−") in matrices.numeric_T.content)   # shown: follows
+        assert numbers() == shown
+        session.tab_shown("Derivation")
+        wait(lambda: "(30.0°, -60.0°" in numbers())
+        session.set_pose(np.radians([0.0, -60.0, 45.0, -90.0, 20.0, 10.0]))
+        time.sleep(0.5)
+        assert T_then != matrices.numeric_T.content and f"{T[0, 3]:.3f}".replace("-", "−") in matrices.numeric_T.content
 
 
 def test_tabs_asking_for_the_same_derivation_at_once_share_one_worker_call():

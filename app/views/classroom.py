@@ -20,8 +20,9 @@ overview counts them (``App.progress_changed``).  What follows the presenter (le
 overlays, pose, the question) travels through the core (:meth:`app.presenter.Presenter.share`).
 
 The notebook tab follows too (shared as ``"tab"``, the tab's title): viser cannot select a tab from
-the server nor tell it which tab was clicked, so the presenter's page reports its selected tab into
-a hidden text field and a follower's page selects the tab itself, both by the scripts of
+the server nor tell it which tab was clicked, so every page reports its selected tab into a hidden
+text field (``session.shown_tab``, the core's), the presenter's is shared, and a follower's page
+selects the tab itself, both by the scripts of
 :mod:`app.page_scripts` (the one place that knows viser's page).  A tab working alone keeps its own.
 """
 
@@ -34,8 +35,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-from ..page_scripts import hidden_field_css, report_tab_html, select_tab_html
-from ..session import ORDER, Session
+from ..page_scripts import select_tab_html
+from ..session import FIRST_TAB, ORDER, Session
 from ..viser_internals import gui_uuid
 from . import View
 
@@ -43,8 +44,6 @@ __all__ = ["ClassroomView", "Question", "overview_html"]
 
 log = logging.getLogger("app.classroom")
 
-NOTEBOOK_ANCHOR = "Lesson"
-"""A tab title of the notebook (the Lesson view's tab comes first): how the page scripts find its strip."""
 PRESENTER_ONLY_TABS = ("Class",)
 """Notebook tabs that only the presenter has: a follower keeps its tab when the presenter opens one."""
 REFRESH_S = 1.0
@@ -83,7 +82,7 @@ class ClassroomView(View):
         self.question: Question | None = None
         self._stop = threading.Event()
         self._shown_html = ""
-        self.tab_field = self.tab_hide = self.tab_report = self.tab_select = None
+        self.tab_select = None
         self._tab_requests = 0
         if not session.app.presenter_mode:
             return
@@ -106,6 +105,7 @@ class ClassroomView(View):
         session.on_role(self.show_role)
         session.on_shared("ask", self.show_question)
         session.on_shared("tab", self.show_tab)
+        session.on_tab(self._share_tab)
         session.on_close(lambda _s: self._stop.set())
 
     # ------------------------------------------------------------------ token and follow switch
@@ -150,7 +150,7 @@ class ClassroomView(View):
             self.token_note.content = ""
         self.follow.visible = not presenting
         if presenting:
-            self._report_tab()
+            self._share_tab(session)  # (a tab presenting again: its page shows the tab it last reported)
         if presenting and self.class_tab is None:
             self._build_class_tab()
             self.close_question()
@@ -160,34 +160,18 @@ class ClassroomView(View):
             self.follow.value = True  # another tab took over: this one follows again
 
     # ------------------------------------------------------------------ the notebook tab follows
-    def _report_tab(self) -> None:
-        """This tab presents: its page reports the notebook tab it shows (into a hidden field) and
-        the server shares it; built the first time the tab presents, kept for the tab's life."""
-        s = self.session
-        if self.tab_field is None:
-            gui = s.gui
-            self.tab_field = gui.add_text("Notebook tab shown", "", order=ORDER["other"] + 90)
-            uuid = gui_uuid(self.tab_field)
-            if uuid is None:
-                log.warning("viser changed: the presenter's notebook tab is not followed")
-                self.tab_field.visible = False
-                return
-            self.tab_hide = gui.add_html(hidden_field_css(uuid), order=ORDER["other"] + 90.1)
-            self.tab_report = gui.add_html(report_tab_html(uuid, NOTEBOOK_ANCHOR), order=ORDER["other"] + 90.2)
-            self.tab_field.on_update(s.guard(lambda _e: self._tab_reported()))
-        self._tab_reported()  # (a tab presenting again: its page shows the tab it last reported)
-
-    def _tab_reported(self) -> None:
-        title = self.tab_field.value if self.tab_field is not None else ""
-        if title:
-            self.session.share("tab", title)  # (no-op unless this tab presents)
+    def _share_tab(self, session: Session) -> None:
+        """The presenter's page shows another notebook tab (``session.shown_tab``, reported by every
+        page): share it with the followers (no-op unless this tab presents)."""
+        if session.shown_tab:
+            session.share("tab", session.shown_tab)
 
     def show_tab(self, session: Session, title: str) -> None:
         """A follower: show the presenter's notebook tab ``title`` (a page script selects it)."""
         if session.presenting or not session.follower or not title or title in PRESENTER_ONLY_TABS:
             return
         self._tab_requests += 1
-        self.tab_select.content = select_tab_html(title, self._tab_requests, NOTEBOOK_ANCHOR)
+        self.tab_select.content = select_tab_html(title, self._tab_requests, FIRST_TAB)
 
     # ------------------------------------------------------------------ the presenter's Class tab
     def _build_class_tab(self) -> None:
@@ -422,7 +406,7 @@ class ClassroomView(View):
         if self.class_tab is not None:
             self._remove_class_tab()
         for h in (self.token, getattr(self, "mask", None), getattr(self, "token_note", None), self.follow,
-                  self.tab_select, self.tab_field, self.tab_hide, self.tab_report):
+                  self.tab_select):
             if h is not None:
                 h.remove()
         super().remove()

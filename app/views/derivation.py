@@ -9,8 +9,9 @@ D(q), C(q, q̇), g(q) at the slider pose (its symbolic derivation takes minutes:
 
 Other sources: the three 2R drives and the instructor's D(q), V(q) (typed in the Drives tab,
 ``app/views/drives.py``).  "evaluate at current pose" puts the current step's numbers (lambdified
-once; nothing calls ``subs`` in a callback) and Ḋ − 2C above the document.  The whole derivation
-downloads as LaTeX.
+once; nothing calls ``subs`` in a callback) and Ḋ − 2C above the document; these numbers follow
+the pose only while the page shows this tab (``session.showing``) and catch up when it is opened.
+The whole derivation downloads as LaTeX.
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ STEP_COLOR = (255, 170, 0)
 VECTOR_COLOR = (200, 40, 160)
 """The vectors a step talks about (r_ci, z_{j-1}), drawn on the arm."""
 NUMBERS_INTERVAL_S = 0.1
+TAB = "Derivation"
+"""The notebook tab of this view; its numbers at the pose are computed only while the page shows it."""
 DERIVE_TIMEOUT_S = 120.0
 MAX_JOINTS = 6
 
@@ -98,6 +101,8 @@ class DerivationView(View):
         """0-based index of the current step."""
         self.pending = ""
         self._last_numbers = 0.0
+        self._numbers_stale = False
+        """The pose moved while the tab was not shown: its numbers are due when it is opened."""
         self._numbers_timer: threading.Timer | None = None
         self._syncing = False
         self._build()
@@ -110,7 +115,7 @@ class DerivationView(View):
     def _build(self) -> None:
         session, w = self.session, self.w
         gui = session.gui
-        self.tab = session.notebook_tab("Derivation")
+        self.tab = session.notebook_tab(TAB)
         with self.tab:
             w["robot_line"] = gui.add_html("")
             w["message"] = gui.add_html("")
@@ -148,6 +153,7 @@ class DerivationView(View):
         session.on_robot(self.show_robot)
         session.on_pose(self.show_pose)
         session.on_pose(self.show_numbers, throttled=True)
+        session.on_tab(self._tab_changed)
         session.on_close(lambda _s: self._cancel_timer())
         with session.lock:
             self.show_robot(session)
@@ -488,8 +494,16 @@ class DerivationView(View):
     def show_numbers(self, session: Session) -> None:
         """The numbers at the new pose (a throttled handler: at most every THROTTLE_S while the arm
         moves and once at the final pose, run by the app's one refresher thread, not a timer per tab)."""
+        if not session.showing(TAB):  # nobody sees them: computed when the tab is opened
+            self._numbers_stale = True
+            return
         if self.model_source in (ROBOT, INSTRUCTOR) or self.model is None:
             self.render_numbers(force=True)
+
+    def _tab_changed(self, session: Session) -> None:
+        if self._numbers_stale and session.showing(TAB):
+            self._numbers_stale = False
+            self.show_numbers(session)
 
     def _source_changed(self) -> None:
         if not self._syncing and self.model_source != self.w["source"].value:

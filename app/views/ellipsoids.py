@@ -63,17 +63,19 @@ def readout_html(arm: robots.Robot, e: "robots.Ellipsoids", tau: np.ndarray | No
     """The numbers beside the drawing: σ_i, σ_min as the distance to a singularity, τ = J_vᵀ F."""
     k = sum(1 for r in arm.task_rows if r in ("vx", "vy", "vz")) or 3
     sig = ", ".join(f"{s:.4g}" for s in e.sigma[:k])
-    lines = [f"σ of J_v = ({sig}) m/s per rad/s",
-             f"<b>σ_min = {e.sigma_min:.4g}</b>: distance to a singularity" + (" — <b style='color:#c62828'>singular</b>"
-                                                                              if e.sigma_min < 1e-3 else ""),
+    lines = [f"σ of J<sub>v</sub> = ({sig}) m/s per rad/s",
+             f"<b>σ<sub>min</sub> = {e.sigma_min:.4g}</b>: distance to a singularity"
+             + (" — <b style='color:#c62828'>singular</b>" if e.sigma_min < 1e-3 else ""),
              f"w = σ₁σ₂{'σ₃' if k == 3 else ''} = {float(np.prod(e.sigma[:k])):.4g}, "
-             f"condition σ_max/σ_min = {'∞' if not math.isfinite(e.condition) else f'{e.condition:.3g}'}"]
+             f"condition σ<sub>max</sub>/σ<sub>min</sub> = "
+             f"{'∞' if not math.isfinite(e.condition) else f'{e.condition:.3g}'}"]
     if tau is not None:
         units = ["N m" if t == "R" else "N" for t in arm.joint_types]
         Fs = ", ".join(f"{x:.3g}" for x in np.asarray(F)[:k])
         lines.append(f"F = ({Fs}) N in frame 0")
         tau = np.where(np.abs(tau) < 5e-4, 0.0, tau)   # no "-0.000"
-        lines.append("τ = J_vᵀ F: " + ", ".join(f"τ{i + 1} = {v:.3f} {u}" for i, (v, u) in enumerate(zip(tau, units))))
+        lines.append("τ = J<sub>v</sub>ᵀ F: " + ", ".join(f"τ<sub>{i + 1}</sub> = {v:.3f} {u}"
+                                                       for i, (v, u) in enumerate(zip(tau, units))))
     return "<div style='font-size:0.85em;line-height:1.45'>" + "<br>".join(lines) + "</div>"
 
 
@@ -88,9 +90,9 @@ class EllipsoidsView(View):
         self.folder = session.control_folder("Velocity & force", order=ORDER["view"] + 2)
         with self.folder:
             self.velocity_box = gui.add_checkbox("Velocity ellipsoid", False,
-                                                 hint="{J_v q̇ : |q̇| ≤ 1}: semi-axes σ_i along the columns of U")
+                                                 hint="{Jᵥ q̇ : |q̇| ≤ 1}: semi-axes σᵢ along the columns of U")
             self.force_box = gui.add_checkbox("Force ellipsoid", False,
-                                              hint="{F : |J_vᵀ F| ≤ 1}: the same axes, semi-axes 1/σ_i")
+                                              hint="{F : |Jᵥᵀ F| ≤ 1}: the same axes, semi-axes 1/σᵢ")
             self.statics_box = gui.add_checkbox("Force at the tool (τ = Jᵀ F)", False,
                                                 hint="Set F with the sliders or drag the gizmo at the arrow's tip")
             self.sliders = [gui.add_slider(f"F{c} [N]", -FORCE_MAX_N, FORCE_MAX_N, 0.5, 0.0) for c in "xyz"]

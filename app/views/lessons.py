@@ -97,6 +97,8 @@ class LessonView(View):
         self.w: dict[str, Any] = {}
         self.lesson_index = 0
         self.step_index = 0
+        self.resume_step: int | None = None
+        """The furthest step of this lesson in the student's saved progress, when past the shown one."""
         self.student = ""
         self.anonymous_id = "anonymous-" + secrets.token_hex(8)
         """This tab's private progress id while no name is typed (random: never another tab's)."""
@@ -148,6 +150,8 @@ class LessonView(View):
             w["start"] = gui.add_button("Show this step in 3D", hint="Set the robot, pose and overlays of this step")
             w["prev"] = gui.add_button("Previous")
             w["next"] = gui.add_button("Next")
+            w["resume"] = gui.add_button("Continue where you left off", visible=False,
+                                         hint="The furthest step of this lesson saved under your name")
             w["progress"] = gui.add_progress_bar(0.0)
             w["progress_text"] = gui.add_html("")
             w["objectives"] = gui.add_html("")
@@ -167,6 +171,7 @@ class LessonView(View):
         w["prev"].on_click(g(lambda _e: self.show_step(self.step_index - 1)))
         w["next"].on_click(g(lambda _e: self.show_step(self.step_index + 1)))
         w["check"].on_click(g(lambda _e: self.check()))
+        w["resume"].on_click(g(lambda _e: self.resume()))
         w["name"].on_update(g(lambda _e: self.set_student(w["name"].value)))
         session.on_pose(self.redraw_ghosts)
         session.on_robot(self.redraw_ghosts)
@@ -346,6 +351,9 @@ class LessonView(View):
         w["lesson"].disabled = w["steps"].disabled = w["start"].disabled = following
         w["prev"].disabled = following or self.step_index == 0
         w["next"].disabled = following or self.step_index >= last
+        if self.resume_step is not None and self.resume_step <= self.step_index:
+            self.resume_step = None   # reached it
+        w["resume"].visible = self.resume_step is not None and not following
 
     def _show_exercise(self, ex: Exercise | None) -> None:
         w = self.w
@@ -489,11 +497,23 @@ class LessonView(View):
                 label.text = title
 
     # ---------------------------------------------------------------- progress
+    def resume(self) -> None:
+        """Go to the furthest step of this lesson saved under the student's name (the button a
+        returning student sees beside Next)."""
+        if self.resume_step is not None and not self.session.follower:
+            self.show_step(self.resume_step)
+
     def _update_progress(self, p=None) -> None:
         note = getattr(self.session.app, "note_progress", None)
         if p is not None and note is not None:
             note(p)  # the newest record of this student, for the class overview
         lesson, w = self.lesson, self.w
+        seen = p.seen.get(lesson.id, ()) if p is not None and lesson is not None and not lesson.broken else ()
+        furthest = min(max(seen), len(lesson.steps) - 1) if seen else None
+        self.resume_step = furthest if furthest is not None and furthest > self.step_index else None
+        w["resume"].visible = self.resume_step is not None and not self.session.follower
+        if self.resume_step is not None:
+            w["resume"].label = f"Continue at step {self.resume_step + 1} (where you left off)"
         if p is None or lesson is None or lesson.broken:
             w["progress"].value = 0.0
             w["progress_text"].content = _box("<small>Type your name to keep your progress; "

@@ -20,6 +20,8 @@ from . import View
 __all__ = ["MatricesView", "a_index", "a_name", "numeric_texts"]
 
 SYMBOLIC_TIMEOUT_S = 300.0
+TAB = "Matrices"
+"""This view's notebook tab: its numbers at the pose follow the arm only while the page shows it."""
 
 _TO_SUBSCRIPT = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 _FROM_SUBSCRIPT = str.maketrans("₀₁₂₃₄₅₆₇₈₉", "0123456789")
@@ -60,8 +62,9 @@ class MatricesView(View):
         self.symbolic: tuple | None = None
         """(A_i blocks, T, J) of the current robot once derived."""
         self._sent: dict[str, str] = {}
+        self._stale = False
         self._arm = None
-        self.tab = session.notebook_tab("Matrices")
+        self.tab = session.notebook_tab(TAB)
         with self.tab:
             self.dh_table = gui.add_html("")
             self.row = gui.add_dropdown("Matrix Aᵢ", (a_name(1),), initial_value=a_name(1))
@@ -81,6 +84,7 @@ class MatricesView(View):
                                                     mathview.symbolic_det_html, self.show_det)))
         session.on_robot(self.show_robot)
         session.on_pose(self.show_numeric, throttled=True)
+        session.on_tab(self._tab_changed)
         self.show_robot(session)
         self.show_numeric(session)
 
@@ -110,8 +114,17 @@ class MatricesView(View):
         session.run_in_background(lambda: mathview.dh_table_html(arm), on_done=table_done, timeout_s=60.0)
 
     def show_numeric(self, session: Session) -> None:
-        """Numeric A_i, T, J at the session's pose (throttled while the arm moves)."""
+        """Numeric A_i, T, J at the session's pose (throttled while the arm moves); while the page
+        shows another notebook tab they wait, and are brought up to date when this one is opened."""
+        if not session.showing(TAB):
+            self._stale = True
+            return
+        self._stale = False
         self.render(session.pose)
+
+    def _tab_changed(self, session: Session) -> None:
+        if self._stale and session.showing(TAB):
+            self.show_numeric(session)
 
     def render(self, pose: Pose) -> None:
         """Numeric A_i, T, J at ``pose``; a widget is re-sent only when its text changed."""

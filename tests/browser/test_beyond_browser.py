@@ -126,12 +126,13 @@ def test_ik_ghosts_ellipsoids_and_statics_on_the_ur5(app, new_page):
     Jv = robots.jacobian(UR5, q)[:3]
     tau = Jv.T @ np.array([0.0, 0.0, -10.0])          # the default force: a 10 N weight
     smin = np.linalg.svd(Jv, compute_uv=False).min()
-    # The statics line of the page's visible text (body innerText) carries every τ_i with its unit.
+    # The statics line of the page's visible text (body innerText, where τ<sub>1</sub> reads τ1)
+    # carries every τ_i with its unit.
     expected = [f"τ{k + 1} = {(0.0 if abs(t) < 5e-4 else t):.3f} N m" for k, t in enumerate(tau)]
     lines = lambda: [" ".join(line.replace("\xa0", " ").split()) for line in page_text(page).splitlines()]  # noqa: E731
-    _until(page, lambda: any("τ = J_vᵀ F:" in line and all(x in line for x in expected) for line in lines()),
+    _until(page, lambda: any("τ = Jvᵀ F:" in line and all(x in line for x in expected) for line in lines()),
            f"the statics line {expected}")
-    _until(page, lambda: f"σ_min = {smin:.4g}" in page_text(page), "σ_min as the distance to a singularity")
+    _until(page, lambda: f"σmin = {smin:.4g}" in page_text(page), "σ with subscript min as the distance to a singularity")
     _until(page, lambda: scene.shown("/views/ellipsoids/frame0/velocity") and scene.shown("/views/ellipsoids/frame0/force_arrow"),
            "the velocity ellipsoid and the force arrow")
     assert TRACEBACK.search(page_text(page)) is None

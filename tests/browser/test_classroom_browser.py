@@ -9,6 +9,7 @@ the time a follower takes to show the presenter's state is measured in benchmark
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -125,7 +126,8 @@ def test_the_presenter_leads_two_followers_who_can_step_away_and_come_back(class
         wait_input_value(f, "DH parameters of row", "row 2")
         wait_slider_value(f, joint1(f), 35.0)
     for f, scene in zip(followers, scenes):   # the overlay itself is in their 3D view: d₂ and a₂, no other row
-        row_labels = lambda: sorted(t.split(" =")[0] for t in scene.labels() if t[:1] in "da" and " = " in t)  # noqa: E731, B023
+        # (d₂ = 0: its value shares the a₂ label, "a₂ = 0.3 m · d₂ = 0")
+        row_labels = lambda: sorted(re.findall(r"(?<!\w)([da][₀-₉]+) =", " · ".join(scene.labels())))  # noqa: E731, B023
         for _ in range(TIMEOUT_MS // 250):
             if row_labels() == ["a₂", "d₂"]:
                 break

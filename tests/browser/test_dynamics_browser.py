@@ -11,7 +11,8 @@ import pytest
 
 import robots
 from app import dyn_model
-from tests.support.browser import TIMEOUT_MS, TRACEBACK, click_button, open_app, open_tab, page_text
+from tests.support.browser import (TIMEOUT_MS, TRACEBACK, click_button, open_app, open_phone_sheet, open_tab,
+                                   page_text)
 
 pytestmark = pytest.mark.browser
 
@@ -75,3 +76,60 @@ def test_bad_instructor_input_shows_a_message_not_a_traceback(planar_app, new_pa
                 page.screenshot(path="/tmp/dynshots/instr_fail.png", timeout=180_000)
                 raise
     assert TRACEBACK.search(page_text(page)) is None
+
+
+def _ur5_numbers_follow(page, q5_deg: float) -> None:
+    """The Derivation tab is open: its UR5 numbers show the pose, then follow a move of q5; g(q)
+    (RNEA at rest, computed here) is among them."""
+    import numpy as np  # noqa: PLC0415
+
+    from robots import dynamics  # noqa: PLC0415
+    from tests.support.browser import set_slider  # noqa: PLC0415
+
+    ur5 = robots.load("ur5")
+    _wait_text(page, "NUMBERS at the slider pose")
+    set_slider(page, f"q5 ({ur5.dh[4].name}) [deg]", q5_deg)
+    q = np.array(ur5.home, float)
+    q[4] = np.radians(q5_deg)
+    degrees = ", ".join(f"{np.degrees(x):.1f}°" for x in q)
+    _wait_text(page, f"q = ({degrees})")
+    g = dynamics.rnea(ur5, q, np.zeros(6), np.zeros(6))
+    _wait_text(page, f"{g[1]:.3f}".replace("-", "−"))
+
+
+def test_the_ur5_derivation_numbers_appear_when_the_tab_is_opened_and_follow_the_pose(app, new_page):
+    """The numbers are computed only while the page shows the Derivation tab (the page reports its
+    tab, ``session.shown_tab``): opened after a move, the tab shows that pose, and follows the next."""
+    page = new_page(width=1600, height=1000)
+    open_app(page, app.url, sliders=6)
+    open_tab(page, "Derivation")
+    _ur5_numbers_follow(page, 25.0)
+    open_tab(page, "Lesson")
+    open_tab(page, "Derivation")
+    _ur5_numbers_follow(page, -40.0)
+    assert TRACEBACK.search(page_text(page)) is None
+
+
+def test_the_ur5_derivation_numbers_on_a_phone(app, browser):
+    """On a phone both panels are one bottom sheet: the tab reporter runs there too."""
+    context = browser.new_context(viewport={"width": 390, "height": 844}, is_mobile=True, has_touch=True,
+                                  device_scale_factor=2)
+    try:
+        page = context.new_page()
+        open_app(page, app.url, sliders=0)
+        open_phone_sheet(page)
+        # the notebook is a collapsed section of the sheet, below the controls: its header lists the tabs
+        head = page.locator("p", has_text="Lesson · Derivation").first
+        head.evaluate("e => e.scrollIntoView({block: 'center'})", timeout=TIMEOUT_MS)
+        head.wait_for(state="visible", timeout=TIMEOUT_MS)
+        strip = page.get_by_role("tab", name="Derivation", exact=True).filter(visible=True)
+        for _ in range(10):   # a tap that lands while the sheet still moves is lost: tap again
+            if strip.count():
+                break
+            if head.is_visible():
+                head.click(force=True, timeout=TIMEOUT_MS)
+            page.wait_for_timeout(1000)
+        open_tab(page, "Derivation")
+        _wait_text(page, "NUMBERS at the slider pose")
+    finally:
+        context.close()

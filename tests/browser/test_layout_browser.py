@@ -16,6 +16,7 @@ from __future__ import annotations
 import pytest
 
 from app.page_scripts import MIN_CANVAS_SHARE
+from tests.support.browser import PHONE_SHEET as SHEET
 from tests.support.browser import TIMEOUT_MS, ConsoleLog, open_app
 
 pytestmark = pytest.mark.browser
@@ -102,17 +103,6 @@ def test_a_narrower_window_gives_the_canvas_its_share_back(app, new_page):
     _assert_layout(_geometry(page), "after the window shrank")
 
 
-SHEET = """() => {
-    for (const p of document.querySelectorAll('.mantine-Paper-root')) {
-        if (getComputedStyle(p).position !== 'fixed') continue;
-        const h = [...p.querySelectorAll('div')].find(d => d.style.cursor === 'pointer' && d.style.height === '3.5em');
-        if (!h) continue;
-        const b = p.getBoundingClientRect(), hb = h.getBoundingClientRect();
-        return {top: b.top, bottom: b.bottom, left: b.left, height: b.height, bar: hb.height, text: h.innerText,
-                viewport: innerHeight};
-    }
-    return null;
-}"""
 
 
 def test_phone_bottom_sheet_peeks_and_leaves_the_arm_in_view(app, browser):

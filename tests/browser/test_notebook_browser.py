@@ -220,6 +220,14 @@ def test_progress_is_saved_under_the_name_and_restored_in_a_new_tab(planar_app, 
     _set_text(later, "Your name", name)                 # ... until the student types the name
     later.wait_for_function("n => document.body.innerText.includes(n + ': step') && "
                             "/1 of \\d+ exercises solved/.test(document.body.innerText)", arg=name, timeout=WAIT_MS)
+    # the new tab opened at step 1; the student had reached "The general A matrix": one click goes back there
+    lesson = list(load_lessons(library=load_library()))[0]
+    k = next(i for i, st in enumerate(lesson.steps) if st.title == "The general A matrix")
+    later.keyboard.press("Escape")   # (the Tab that left the name box opened the Step list over the button)
+    click_button(later, f"Continue at step {k + 1} (where you left off)")
+    _wait_text(later, "The general A matrix")           # the step's heading
+    later.get_by_role("button", name=f"Continue at step {k + 1} (where you left off)").wait_for(state="hidden",
+                                                                                              timeout=TIMEOUT_MS)
 
 
 def test_a_new_tab_without_a_name_starts_with_nothing_solved(planar_app, new_page):

@@ -307,3 +307,27 @@ position the server sent, in order."""
     def labels(self) -> list[str]:
         """Texts of the labels that are shown."""
         return [n["text"] for name, n in self._nodes.items() if n["type"] == "LabelMessage" and self.shown(name)]
+
+
+PHONE_SHEET = """() => {
+    for (const p of document.querySelectorAll('.mantine-Paper-root')) {
+        if (getComputedStyle(p).position !== 'fixed') continue;
+        const h = [...p.querySelectorAll('div')].find(d => d.style.cursor === 'pointer' && d.style.height === '3.5em');
+        if (!h) continue;
+        const b = p.getBoundingClientRect(), hb = h.getBoundingClientRect();
+        return {top: b.top, bottom: b.bottom, left: b.left, height: b.height, bar: hb.height, text: h.innerText,
+                viewport: innerHeight};
+    }
+    return null;
+}"""
+"""JavaScript: viser's phone bottom sheet ({top, bottom, height, bar (its handle's height), text, viewport}) or null."""
+
+
+def open_phone_sheet(page) -> None:
+    """On a phone: wait for the sheet to close after load (app.page_scripts does it once), then tap
+    its bar until it is open."""
+    page.wait_for_function(f"() => {{ const s = ({PHONE_SHEET})(); return s !== null && s.height <= s.bar + 12 "
+                           "&& s.text.includes('Connected'); }", timeout=TIMEOUT_MS)
+    page.get_by_text("Connected", exact=True).first.click(force=True, timeout=TIMEOUT_MS)
+    page.wait_for_function(f"() => {{ const s = ({PHONE_SHEET})(); return s !== null && s.height > 3 * s.bar; }}",
+                           timeout=TIMEOUT_MS)

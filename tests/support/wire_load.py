@@ -118,15 +118,27 @@ async def warm_rss_mb(app, *, sliders: int = 6, settle_s: float = 1.0, timeout: 
     return rss_mb(app.process.pid)
 
 
+TAB_FIELD = "Notebook tab shown"
+"""The hidden field into which a page's script reports its notebook tab (``app.session``)."""
+
+
 async def connect_many(stack: contextlib.AsyncExitStack, url: str, n: int, *, batch: int = 10,
-                       sliders: int = 6) -> list[TimedClient]:
-    """Open ``n`` registered clients (``batch`` at a time) and wait until each has its sliders."""
+                       sliders: int = 6, report_tab: str | None = "Lesson") -> list[TimedClient]:
+    """Open ``n`` registered clients (``batch`` at a time) and wait until each has its sliders.
+
+    ``report_tab``: then each client reports that notebook tab as shown, as a page's script does once
+    it has loaded (the app then computes a tab's numbers only while it is shown); None, or a server
+    without the field (bare viser), reports nothing."""
     clients: list[TimedClient] = []
     for start in range(0, n, batch):
         group = await asyncio.gather(*(stack.enter_async_context(TimedClient.connect(url))
                                        for _ in range(min(batch, n - start))))
         clients.extend(group)
     await asyncio.gather(*(wait_sliders(c, sliders, timeout=60.0) for c in clients))
+    if report_tab is not None:
+        for c in clients:
+            if any(m["props"].get("label") == TAB_FIELD for m in c.elements()):
+                await c.set_value(c.uuid_of(TAB_FIELD), report_tab)
     return clients
 
 
