@@ -220,7 +220,7 @@ def take_ellipsoids(out: Path) -> Path:
             _set_joints(page, "planar2r", (30, 60))
             for label in ("Velocity ellipsoid", "Force ellipsoid", "Force at the tool (τ = Jᵀ F)"):
                 _scroll_click(page, label)
-            wait_text_containing(page, "σ_min", "τ1 = -8.660 N m")
+            wait_text_containing(page, "σmin", "τ1 = -8.660 N m")   # (σ<sub>min</sub>, τ<sub>1</sub> read as text)
             page.get_by_text("Force at the tool (τ = Jᵀ F)", exact=True).first.evaluate(
                 "e => e.scrollIntoView({block: 'start'})")
             _shot(page, path)
