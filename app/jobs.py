@@ -43,11 +43,20 @@ USER_ERRORS = ("InputError", "UserError", "ValueError")
 class Jobs:
     """One tab's background jobs (see the module docstring)."""
 
-    def __init__(self, app: "App", *, status: Callable[[str], None], closed: Callable[[], bool]) -> None:
+    def __init__(self, app: "App", *, status: Callable[[str], None], closed: Callable[[], bool],
+                 status_now: Callable[[], str] = lambda: "") -> None:
         self.app = app
         self._status = status
         self._closed = closed
+        self._status_now = status_now
+        """The status line's text now: a job's progress and its closing "Ready." replace only its own
+        progress text, never a newer message ("You are the presenter" while a derivation ends)."""
         self._futures: set[Future] = set()
+
+    def _own_status(self, progress_text: str, text: str) -> None:
+        """Show ``text`` if the status line still shows this job's ``progress_text`` (or its timer)."""
+        if self._status_now().startswith(progress_text):
+            self._status(text)
 
     # ------------------------------------------------------------------ guarding callbacks
     def report(self, exc: BaseException, where: str) -> None:
@@ -121,7 +130,7 @@ class Jobs:
                     finish(lambda: fail(exc, "Failed"))
             else:
                 result = fut.result()
-                finish(lambda: (on_done(result), self._status("Ready.") if progress_text else None))
+                finish(lambda: (on_done(result), self._own_status(progress_text, "Ready.") if progress_text else None))
 
         timer = threading.Timer(timeout_s, lambda: finish(
             lambda: fail(TimeoutError(f"gave up after {timeout_s:g} s"), "Timed out")))
@@ -146,7 +155,7 @@ class Jobs:
                 elapsed = int(time.monotonic() - t0)
                 if elapsed > shown[0]:
                     shown[0] = elapsed
-                    self._status(f"{progress_text} {elapsed} s (limit {timeout_s:g} s)")
+                    self._own_status(progress_text, f"{progress_text} {elapsed} s (limit {timeout_s:g} s)")
             return self._closed()
 
         try:

@@ -177,7 +177,7 @@ class Session:
         self.app = app
         self.client = client
         self.lock = threading.RLock()
-        self.jobs = Jobs(app, status=self.status, closed=lambda: self.closed)
+        self.jobs = Jobs(app, status=self.status, closed=lambda: self.closed, status_now=lambda: self._status_plain)
         self.views: dict[str, "View"] = {}
         self.closed = False
         self.ready = False

@@ -100,27 +100,42 @@ def solve_ik(
     pos_idx = [k for k, i in enumerate(idx) if i < 3]
     rot_idx = [k for k, i in enumerate(idx) if i >= 3]
     lo, hi, wrap = _limits(arm)
-    q = _into_limits(q, lo, hi, wrap)
     lam2 = damping * damping
     eye = np.eye(len(idx))
-    err = math.inf
-    for it in range(max_iterations + 1):
-        k = kinematics(arm, q)
-        e = pose_error(k.frames[-1], T_target)[idx]
-        ep = float(np.linalg.norm(e[pos_idx])) if pos_idx else 0.0
-        er = float(np.linalg.norm(e[rot_idx])) if rot_idx else 0.0
-        err = ep + er
-        if ep <= tol_position and er <= tol_rotation:
-            return IKResult(q, True, it, err)
-        if it == max_iterations:
-            break
-        J = k.jacobian[idx, :]
-        dq = J.T @ np.linalg.solve(J @ J.T + lam2 * eye, e)
-        biggest = float(np.max(np.abs(dq)))
-        if biggest > max_step:
-            dq *= max_step / biggest
-        q = _into_limits(q + dq, lo, hi, wrap)
-    return IKResult(q, False, max_iterations, err)
+
+    def descend(q: np.ndarray) -> IKResult:
+        q = _into_limits(q, lo, hi, wrap)
+        err = math.inf
+        for it in range(max_iterations + 1):
+            k = kinematics(arm, q)
+            e = pose_error(k.frames[-1], T_target)[idx]
+            ep = float(np.linalg.norm(e[pos_idx])) if pos_idx else 0.0
+            er = float(np.linalg.norm(e[rot_idx])) if rot_idx else 0.0
+            err = ep + er
+            if ep <= tol_position and er <= tol_rotation:
+                return IKResult(q, True, it, err)
+            if it == max_iterations:
+                break
+            J = k.jacobian[idx, :]
+            dq = J.T @ np.linalg.solve(J @ J.T + lam2 * eye, e)
+            biggest = float(np.max(np.abs(dq)))
+            if biggest > max_step:
+                dq *= max_step / biggest
+            q = _into_limits(q + dq, lo, hi, wrap)
+        return IKResult(q, False, max_iterations, err)
+
+    # A descent can stall beside a singularity (the planar 2R folded back on itself, with the
+    # target on the far side): then it starts again from the mirrored pose and from zero, and takes
+    # a try that converges.  Otherwise the first descent's end is returned (an unreachable target:
+    # the closest pose found from q0, so a drag stays continuous).
+    first = descend(q)
+    if first.converged:
+        return first
+    for seed in (-q, np.zeros(arm.n)):
+        res = descend(seed)
+        if res.converged:
+            return res
+    return first
 
 
 def _limits(arm: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

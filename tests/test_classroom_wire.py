@@ -229,13 +229,17 @@ def test_the_presenters_notebook_tab_reaches_following_tabs_only():
                 presenter, follower, alone = await wire_load.connect_many(stack, app.url, 3, sliders=2)
                 await until(lambda: all(built(c) for c in (presenter, follower, alone)), what="tabs built")
                 await presenter.set_value(presenter.uuid_of("Presenter token"), app.token)
-                await until(lambda: said(presenter, "You are the presenter"), what="token accepted")
+                # (the state, not the status line: a background job's message may replace that one
+                # in viser's outgoing buffer before it is sent)
+                await until(lambda: said(presenter, "You are the presenter") or not any(
+                    m["props"].get("label") == "Presenter token" for m in presenter.elements()), what="token accepted")
                 field = presenter.uuid_of("Notebook tab shown")  # (hidden in the page by CSS, not by viser)
                 # every page reports its own tab (session.shown_tab); only the presenter's is shared
                 at = len(presenter.messages)
                 await follower.set_value(follower.uuid_of("Notebook tab shown"), "Drives")
                 await alone.set_value(alone.uuid_of("Follow the presenter"), False)
-                await until(lambda: said(alone, "Working alone"), what="working alone")
+                await until(lambda: said(alone, "Working alone") or not any(
+                    m["props"].get("disabled") for m in alone.elements("GuiSliderMessage")), what="working alone")
                 start = [len(c.messages) for c in (follower, alone)]
                 await presenter.set_value(field, "Derivation")   # what the presenter's page script does
                 await until(lambda: asked_for(follower, "Derivation", start[0]), what="follower asked to show Derivation")
@@ -249,4 +253,7 @@ def test_the_presenters_notebook_tab_reaches_following_tabs_only():
                 await alone.set_value(alone.uuid_of("Follow the presenter"), True)
                 await until(lambda: asked_for(alone, "Matrices", start[1]), what="the returning tab asked to show Matrices")
 
-        asyncio.run(scenario())
+        try:
+            asyncio.run(scenario())
+        except AssertionError as exc:
+            raise AssertionError(f"{exc}\nthe app said:\n{app.log()[-3000:]}") from None
