@@ -306,8 +306,14 @@ def _open_dropdown(page, label: str):
 
 
 def choose(page, label: str, option: str) -> None:
-    _open_dropdown(page, label)
     choice = page.get_by_role("option", name=option, exact=True)
+    for _ in range(3):   # (another dropdown's list may still be open: close it and open this one again)
+        _open_dropdown(page, label)
+        try:
+            choice.wait_for(timeout=10_000)
+            break
+        except Exception:  # noqa: BLE001 - playwright's TimeoutError
+            page.keyboard.press("Escape")
     choice.wait_for(timeout=TIMEOUT_MS)
     choice.click(force=True, timeout=TIMEOUT_MS)
     wait_input_value(page, label, option)
