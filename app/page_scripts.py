@@ -211,7 +211,7 @@ touched input whose last sent value differs, in the order they were made.  Slide
 ``aria-valuenow``), checkboxes, text fields, text areas and dropdowns; a row is the
 ``.mantine-Flex-root`` holding the input's ``<label for=UUID>``.  An input that was never sent
 (the server's own values) is left alone.  Checked by
-``tests/browser/test_beyond_browser.py::test_six_joint_angles_typed_in_a_row_all_reach_the_arm``."""
+``tests/browser/test_app_browser.py::test_six_joint_angles_typed_in_a_row_all_reach_the_arm``."""
 
 
 # ------------------------------------------------------------------ the followed notebook tab

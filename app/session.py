@@ -204,7 +204,6 @@ class Session:
         self._followed_slow: Pose | None = None
         self._shared_handlers: dict[str, list[Callable]] = {}
         self._shown_tab: str | None = None
-        self._tab_field = None
 
     # ------------------------------------------------------------------ state
     @property
@@ -288,7 +287,6 @@ class Session:
             return
         gui.add_html(hidden_field_css(uuid) + report_tab_html(uuid, FIRST_TAB), order=ORDER["other"] + 90.1)
         box.on_update(self.guard(lambda _e: self.tab_shown(box.value)))
-        self._tab_field = box
 
     def tab_shown(self, title: str) -> None:
         """The page shows notebook tab ``title`` now (its report arrives in the hidden field; a test may
