@@ -2,8 +2,9 @@
 
 Scene tree (slash paths; a child's pose is relative to its parent):
 
-    /robots/<name>                      root = DH frame 0, at the world origin, turned so gravity points down
-    /robots/<name>/frame<i>             one node per DH frame i = 0..N, pose T_0_i (set per update)
+    /robots/<name>                      root, at the world origin, turned so gravity points down
+    /robots/<name>/frame0               DH frame 0 (the base: T_0_0, never moves)
+    .../frame0/frame1/.../frame<i>      DH frame i nested in frame i-1, pose A_i (see frame_path)
         .../axes                        x red, y green, z blue (the DH frame overlay)
         .../label                       "{i}"
         .../mesh/<part>                 real meshes (UR5) or primitives (joint cylinder, links)
@@ -11,7 +12,8 @@ Scene tree (slash paths; a child's pose is relative to its parent):
         .../dh_d, dh_d_label            d_{i+1} along z_i      (the "DH parameters of row i+1" overlay)
         .../dh_a, dh_a_label            a_i along x_i          (same overlay, row i)
 
-A pose update therefore sets N frame poses (frame 0 never moves).  The tree belongs to the tab's
+Frame i's own pose is A_i = (T_0^{i-1})^-1 T_0^i, which depends on joint i's variable alone: moving
+joint k re-sends one pose, frame k's (the children follow in the browser), instead of frames k..N.  The tree belongs to the tab's
 session (``Session.robot_scene``); a robot switch removes it whole and builds the next robot's.
 """
 
@@ -29,7 +31,8 @@ import robots
 
 from .viser_internals import set_node_pose, share_mesh_arrays
 
-__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "quat_wxyz", "reach", "world_rotation"]
+__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "frame_keys", "frame_path", "local_frame_pose", "quat_wxyz",
+           "reach", "world_rotation"]
 
 log = logging.getLogger(__name__)
 
@@ -111,6 +114,51 @@ def _mesh_arrays_once(arm: robots.Robot) -> tuple[tuple, ...]:
     return tuple(out)
 
 
+def frame_path(prefix: str, i: int) -> str:
+    """The scene path of DH frame ``i`` of the robot tree at ``prefix`` (each frame nested in the previous).
+
+    >>> frame_path("/robots/ur5", 2)
+    '/robots/ur5/frame0/frame1/frame2'
+    """
+    return prefix + "".join(f"/frame{k}" for k in range(i + 1))
+
+
+def frame_keys(arm: robots.Robot, q) -> tuple:
+    """Per DH frame 1..N the variable its A_i depends on: joint k's value for the row that joint k
+    moves, None for a fixed row (its A_i never changes).  Equal keys, equal A_i.
+
+    >>> frame_keys(robots.load("planar2r"), [0.1, 0.2])
+    (0.1, 0.2)
+    """
+    keys = [None] * len(arm.dh)
+    for k, row in enumerate(arm.joint_rows):
+        keys[row] = float(q[k])
+    return tuple(keys)
+
+
+def _under_frame(prefix: str, name: str) -> str:
+    """``"frame<k>/leaf"`` (a name relative to the robot, see :func:`dh_row_labels`) -> its scene path."""
+    head, _, leaf = name.partition("/")
+    return f"{frame_path(prefix, int(head[len('frame'):]))}/{leaf}"
+
+
+def local_frame_pose(frames, i: int) -> tuple[tuple[float, float, float, float], tuple[float, float, float]]:
+    """(wxyz, position) of DH frame ``i`` in frame ``i - 1``: A_i = (T_0^{i-1})^-1 T_0^i; ``frames`` is
+    robots.fk's ``(N + 1, 4, 4)`` (or its nested lists), i = 1..N.
+
+    >>> T = robots.fk(robots.load("planar2r"), [0.0, math.pi / 2])
+    >>> wxyz, p = local_frame_pose(T, 2)          # link 2 (0.8 m) turned by q2 = 90 deg
+    >>> [round(x, 6) + 0.0 for x in p], [round(float(x), 6) + 0.0 for x in wxyz]
+    ([0.0, 0.8, 0.0], [0.707107, 0.0, 0.0, 0.707107])
+    """
+    prev, this = np.asarray(frames[i - 1], dtype=float), np.asarray(frames[i], dtype=float)
+    Rt = prev[:3, :3].T
+    A = np.eye(4)
+    A[:3, :3] = Rt @ this[:3, :3]
+    A[:3, 3] = Rt @ (this[:3, 3] - prev[:3, 3])
+    return quat_wxyz(A), (float(A[0, 3]), float(A[1, 3]), float(A[2, 3]))
+
+
 def _segment_pose(p0: np.ndarray, p1: np.ndarray) -> tuple[np.ndarray, tuple[float, ...], float]:
     """Midpoint, orientation (z -> p1 - p0) and length of a cylinder from p0 to p1."""
     v = p1 - p0
@@ -149,33 +197,26 @@ class RobotScene:
     label_visible: bool = True
     mesh_visible: bool = True
     _sent: list = field(default_factory=list)
-    """The last pose sent per frame (12 floats), to skip unchanged frames."""
+    """The key of the last pose sent per frame (its joint variable), to skip unchanged frames."""
 
     def __post_init__(self) -> None:
         self._sent = [None] * len(self.frames)
 
-    def set_frames(self, T) -> None:
-        """Pose the N moving frame nodes: T is (N + 1, 4, 4) from robots.fk, nested lists or an array
-        (the caller batches).  A frame whose pose did not change is skipped: moving joint k re-sends
-        only frames k..N (viser's own setters cost ~30 us each, mostly a numpy allclose)."""
-        frames, sent = self.frames, self._sent
-        for i in range(1, len(frames)):
-            Ti = T[i]
-            pose = (Ti[0][0], Ti[0][1], Ti[0][2], Ti[0][3], Ti[1][0], Ti[1][1], Ti[1][2], Ti[1][3],
-                    Ti[2][0], Ti[2][1], Ti[2][2], Ti[2][3])
-            if sent[i] == pose:
-                continue
-            sent[i] = pose
-            set_node_pose(frames[i], quat_wxyz(Ti), (pose[3], pose[7], pose[11]))
+    def set_frames(self, T, keys=None) -> None:
+        """Pose the N moving frame nodes: T is (N + 1, 4, 4) from robots.fk (or nested lists); with
+        ``keys`` (:func:`frame_keys` of the pose) only the frames whose A_i changed are sent."""
+        keys = keys if keys is not None else [object()] * (len(self.frames) - 1)
+        self.set_frame_poses(keys, lambda i: local_frame_pose(T, i))
 
-    def set_frame_poses(self, poses) -> None:
-        """Pose frames 1..N from precomputed ``(12-float key, wxyz, position)`` triples (one per
-        frame, shared by every follower of a presenter); unchanged frames are skipped."""
+    def set_frame_poses(self, keys, pose_of) -> None:
+        """Pose frames 1..N: ``keys`` per frame (:func:`frame_keys`), ``pose_of(i)`` -> (wxyz,
+        position) of A_i, asked only for a frame whose key differs from the one last sent (a
+        presenter's ``Pose`` computes them once for every follower)."""
         frames, sent = self.frames, self._sent
-        for i, (key, wxyz, position) in enumerate(poses, start=1):
+        for i, key in enumerate(keys, start=1):
             if sent[i] != key:
                 sent[i] = key
-                set_node_pose(frames[i], wxyz, position)
+                set_node_pose(frames[i], *pose_of(i))
 
     def remove(self) -> None:
         """Remove the whole tree from the tab's scene (children go with the root)."""
@@ -266,28 +307,28 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
     base_colors: dict[int, tuple[int, int, int]] = {}
     N = len(arm.dh)
     for i in range(N + 1):
-        Ti = T0[i]
-        f = scene.add_frame(f"{prefix}/frame{i}", show_axes=False, wxyz=quat_wxyz(Ti), position=Ti[:3, 3])
-        frames.append(f)
-        axes.append(scene.add_frame(f"{prefix}/frame{i}/axes", axes_length=axes_length, axes_radius=axes_radius,
+        path = frame_path(prefix, i)
+        wxyz, position = (quat_wxyz(T0[0]), tuple(T0[0][:3, 3])) if i == 0 else local_frame_pose(T0, i)
+        frames.append(scene.add_frame(path, show_axes=False, wxyz=wxyz, position=position))
+        axes.append(scene.add_frame(f"{path}/axes", axes_length=axes_length, axes_radius=axes_radius,
                                     origin_radius=axes_radius * 1.6))
         # Odd and even frames put their label on opposite sides of the origin: consecutive frames
         # that sit close together (the UR5's {4} and {5}) keep readable labels.
         side = 1.0 if i % 2 == 0 else -1.0
-        labels.append(scene.add_label(f"{prefix}/frame{i}/label", "{" + str(i) + "}",
+        labels.append(scene.add_label(f"{path}/label", "{" + str(i) + "}",
                                       position=(side * axes_length * 0.15, side * axes_length * 0.15, axes_length * 0.3),
                                       anchor="bottom-left" if side > 0 else "bottom-right", font_screen_scale=0.9))
         parts.append([])
         if i < N:
             z_lines.append(scene.add_line_segments(
-                f"{prefix}/frame{i}/zaxis", np.array([[[0.0, 0.0, -0.8 * L], [0.0, 0.0, 0.8 * L]]]),
+                f"{path}/zaxis", np.array([[[0.0, 0.0, -0.8 * L], [0.0, 0.0, 0.8 * L]]]),
                 AXIS_LINE_COLOR, thickness=3.0, thickness_units="screen", visible=False))
 
     mesh_parts = mesh_arrays(arm)
     if mesh_parts:
         shared = []
         for frame_index, name, vertices, faces, color, wxyz, position in mesh_parts:
-            h = scene.add_mesh_simple(f"{prefix}/frame{frame_index}/mesh/{name}", vertices, faces, color=color,
+            h = scene.add_mesh_simple(f"{frame_path(prefix, frame_index)}/mesh/{name}", vertices, faces, color=color,
                                       wxyz=wxyz, position=position)
             parts[frame_index].append(h)
             base_colors[id(h)] = color
@@ -298,13 +339,13 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
 
     dh_overlays = []
     for i, row in enumerate(arm.dh, start=1):
-        seg_d = scene.add_line_segments(f"{prefix}/frame{i - 1}/dh_d", np.array([[[0, 0, 0], [0, 0, row.d]]], dtype=float),
+        seg_d = scene.add_line_segments(f"{frame_path(prefix, i - 1)}/dh_d", np.array([[[0, 0, 0], [0, 0, row.d]]], dtype=float),
                                         D_COLOR, thickness=5.0, thickness_units="screen", visible=False)
-        seg_a = scene.add_line_segments(f"{prefix}/frame{i}/dh_a", np.array([[[-row.a, 0, 0], [0, 0, 0]]], dtype=float),
+        seg_a = scene.add_line_segments(f"{frame_path(prefix, i)}/dh_a", np.array([[[-row.a, 0, 0], [0, 0, 0]]], dtype=float),
                                         A_COLOR, thickness=5.0, thickness_units="screen", visible=False)
         group = [seg_d, seg_a]
         for name, text, position, anchor in dh_row_labels(arm, i):
-            group.append(scene.add_label(f"{prefix}/{name}", text, position=position, anchor=anchor, visible=False))
+            group.append(scene.add_label(_under_frame(prefix, name), text, position=position, anchor=anchor, visible=False))
         dh_overlays.append(group)
     return RobotScene(arm, root, frames, axes, labels, parts, base_colors, z_lines, dh_overlays,
                       uses_meshes=bool(mesh_parts))
@@ -314,7 +355,8 @@ _SUBSCRIPT = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 
 
 def dh_row_labels(arm: robots.Robot, i: int) -> list[tuple[str, str, tuple[float, float, float], str]]:
-    """The 3D labels of DH row ``i`` (1..N) as ``(node name under the robot, text, position, anchor)``.
+    """The 3D labels of DH row ``i`` (1..N) as ``(name, text, position, anchor)``; name is
+    ``"frame<k>/<leaf>"``: the label is a child of DH frame k (its path: ``frame_path(prefix, k)``).
 
     d_i is labelled at the middle of its segment on z_{i-1} (in frame i-1), a_i at the middle of its
     segment on x_i (in frame i).  A parameter that is 0 has no segment to label: its value joins the
@@ -364,13 +406,13 @@ def _add_primitives(scene, arm, prefix, r, parts, base_colors) -> None:
     for i, row in enumerate(arm.dh, start=1):
         # Joint i: a cylinder along z_{i-1} at o_{i-1}, or a rail for a prismatic joint.
         if row.joint == "R":
-            h = scene.add_cylinder(f"{prefix}/frame{i - 1}/mesh/joint{i}", radius=1.5 * r, height=4.0 * r,
+            h = scene.add_cylinder(f"{frame_path(prefix, i - 1)}/mesh/joint{i}", radius=1.5 * r, height=4.0 * r,
                                    color=JOINT_COLOR)
             parts[i - 1].append(h)
             base_colors[id(h)] = JOINT_COLOR
         elif row.joint == "P":
             top = row.d + (row.limits[1] if row.limits else 0.0)
-            h = scene.add_cylinder(f"{prefix}/frame{i - 1}/mesh/rail{i}", radius=0.6 * r, height=max(abs(top), 1e-3),
+            h = scene.add_cylinder(f"{frame_path(prefix, i - 1)}/mesh/rail{i}", radius=0.6 * r, height=max(abs(top), 1e-3),
                                    color=JOINT_COLOR, position=(0.0, 0.0, top / 2.0), opacity=0.6)
             parts[i - 1].append(h)
             base_colors[id(h)] = JOINT_COLOR
@@ -385,13 +427,13 @@ def _add_primitives(scene, arm, prefix, r, parts, base_colors) -> None:
             mid, wxyz, length = _segment_pose(p0, p1)
             if length < 1e-6:
                 continue
-            h = scene.add_cylinder(f"{prefix}/frame{i}/mesh/link{i}_{k}", radius=r, height=length, color=LINK_COLOR,
+            h = scene.add_cylinder(f"{frame_path(prefix, i)}/mesh/link{i}_{k}", radius=r, height=length, color=LINK_COLOR,
                                    wxyz=wxyz, position=mid)
             parts[i].append(h)
             base_colors[id(h)] = LINK_COLOR
     # The tool: a small sphere at the last frame.
     N = len(arm.dh)
-    h = scene.add_icosphere(f"{prefix}/frame{N}/mesh/tool", radius=1.2 * r, color=(220, 80, 60))
+    h = scene.add_icosphere(f"{frame_path(prefix, N)}/mesh/tool", radius=1.2 * r, color=(220, 80, 60))
     parts[N].append(h)
     base_colors[id(h)] = (220, 80, 60)
 

@@ -95,7 +95,7 @@ from robots.singularity import highlight as singular_highlight
 
 from .jobs import Jobs
 from .page_scripts import hidden_field_css, report_tab_html
-from .scene import RobotScene, build_robot_scene, frame_camera, quat_wxyz
+from .scene import RobotScene, build_robot_scene, frame_camera, frame_keys, local_frame_pose, quat_wxyz
 from .viser_internals import gui_uuid
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -158,16 +158,14 @@ class Pose:
             return value
 
     @property
-    def frame_poses(self) -> tuple:
-        """Per DH frame 1..N: (12 floats of T_0^i's top rows, wxyz, position)."""
-        def compute():
-            out = []
-            for Ti in self.kin.frames.tolist()[1:]:
-                key = (Ti[0][0], Ti[0][1], Ti[0][2], Ti[0][3], Ti[1][0], Ti[1][1], Ti[1][2], Ti[1][3],
-                       Ti[2][0], Ti[2][1], Ti[2][2], Ti[2][3])
-                out.append((key, quat_wxyz(Ti), (key[3], key[7], key[11])))
-            return tuple(out)
-        return self.cached("frame_poses", compute)
+    def frame_keys(self) -> tuple:
+        """Per DH frame 1..N the joint variable its A_i depends on (``app.scene.frame_keys``)."""
+        return self.cached("frame_keys", lambda: frame_keys(self.arm, self.q))
+
+    def frame_pose(self, i: int) -> tuple:
+        """(wxyz, position) of A_i, DH frame i in frame i-1 (the scene nests each frame in the
+        previous), computed once per pose and frame: only the frames a move changed are asked for."""
+        return self.cached(("frame", i), lambda: local_frame_pose(self.kin.frames, i))
 
 
 class Session:
@@ -552,7 +550,7 @@ class Session:
             with self.client.atomic():
                 if moved:
                     self._followed = shared
-                    self.robot_scene.set_frame_poses(shared.frame_poses)
+                    self.robot_scene.set_frame_poses(shared.frame_keys, shared.frame_pose)
                     if shared.near != self._auto_highlight:
                         self._auto_highlight = shared.near
                         self._repaint_highlight()
@@ -582,7 +580,7 @@ class Session:
         self._pose = pose
         self._followed = self._followed_slow = None
         with self.client.atomic():
-            self.robot_scene.set_frames(pose.kin.frames.tolist())
+            self.robot_scene.set_frame_poses(pose.frame_keys, pose.frame_pose)
             if pose.near != self._auto_highlight:
                 self._auto_highlight = pose.near
                 self._repaint_highlight()

@@ -30,6 +30,7 @@ from app.views.controls import format_readout
 from robots.singularity import highlight as singular_highlight
 from app.scene import quat_wxyz
 from tests.support.viser_wire import WireClient
+from tests.support.scene_chain import frame_path, received_world_frames, world_frames
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -192,14 +193,21 @@ def test_http_200_and_a_tab_gets_its_own_sliders_in_degrees():
             _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
             session = next(iter(app.sessions.values()))
 
-            # Moving q5 from the browser side: the session stores radians, poses every frame with fk.
+            # Moving q5 from the browser side: the session stores radians; each DH frame is nested in
+            # the previous, so only frame 5 (A_5) is re-sent, and the composed frames are fk's.
+            _run(loop, asyncio.sleep(0.5))
+            before = len(c.messages)
             _run(loop, c.set_value(c.slider_uuid("q5 (wrist 2) [deg]"), 1.0))
             _wait(lambda: abs(session.q[4] - math.radians(1.0)) < 1e-12)
             T = robots.fk(arm, session.q)
-            for i, h in enumerate(session.robot_scene.frames):
-                assert np.allclose(h.position, T[i][:3, 3], atol=1e-12)
-                R = Rotation.from_quat(np.roll(h.wxyz, -1)).as_matrix()
-                assert np.allclose(R, T[i][:3, :3], atol=1e-9)
+            held = world_frames((h.position, h.wxyz) for h in session.robot_scene.frames)
+            _run(loop, c.wait_until(timeout=40, condition=lambda cl: np.allclose(
+                received_world_frames(cl.messages, "/robots/ur5", 6)[6], T[6], atol=1e-9)))
+            for i in range(7):
+                assert np.allclose(held[i], T[i], atol=1e-9), i
+            moved = {m["name"] for m in c.messages[before:]
+                     if m["type"] in ("SetPositionMessage", "SetOrientationMessage") and m["name"].startswith("/robots/")}
+            assert moved == {frame_path("/robots/ur5", 5)}, moved
             assert "singular — wrist singularity: sin q5 = 0.0175" in session.views["controls"].readout.content
 
             # set_pose (radians) moves the sliders (degrees) and clips to the joint limits.
@@ -382,8 +390,9 @@ def test_a_prismatic_robot_from_a_file_shows_metres():
             assert values == pytest.approx([math.degrees(0.5), 0.25, 0.4])
             assert (controls.sliders[1].min, controls.sliders[1].max) == (0.0, 0.6)
             T = robots.fk(arm, s.q)
-            for i, h in enumerate(s.robot_scene.frames):
-                assert np.allclose(h.position, T[i][:3, 3], atol=1e-12)
+            held = world_frames((h.position, h.wxyz) for h in s.robot_scene.frames)  # nested frames, composed
+            for i in range(len(T)):
+                assert np.allclose(held[i], T[i], atol=1e-12), i
             controls.sliders[2].value = 0.55  # runs the slider callback: metres, no degree conversion
             assert s.q[2] == pytest.approx(0.55)
 

@@ -78,7 +78,7 @@ def _frame_header(length: int, opcode: int = 2) -> bytes:
     return head + b"\0\0\0\0"  # a zero mask leaves the payload as is
 
 
-def _healthy(url: str, node: str = "/robots/planar2r/frame1") -> None:
+def _healthy(url: str, node: str = "/robots/planar2r/frame0/frame1") -> None:
     """A fresh tab connects and every one of its 5 slider moves comes back as a new pose."""
 
     async def run():
@@ -147,7 +147,7 @@ def test_wrong_value_types_on_a_real_slider_change_nothing_for_the_others(app):
                 await bad.set_value(uuid, value)
             await asyncio.sleep(0.3)
             again = await wire_load.per_tab_classroom(app.url, clients=[bad], rate_hz=20.0, updates=3,
-                                                      node="/robots/planar2r/frame1", settle_s=15.0)
+                                                      node="/robots/planar2r/frame0/frame1", settle_s=15.0)
             return again
 
     again = asyncio.run(run())

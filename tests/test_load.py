@@ -25,6 +25,7 @@ if str(REPO) not in sys.path:
 
 from tests.support import wire_load  # noqa: E402
 from tests.support.app_process import running_app  # noqa: E402
+from tests.support.scene_chain import frame_path  # noqa: E402
 
 pytest.importorskip("zstandard")
 
@@ -161,7 +162,7 @@ def test_background_job_that_times_out_says_so_and_other_tabs_keep_flowing(live_
             text = str(slow_tab.gui[status_uuid]["props"]["content"])
             # Meanwhile the other tab moves its arm: every move comes back as a new frame-1 pose.
             result = await wire_load.per_tab_classroom(url, clients=[other], rate_hz=20.0, updates=10,
-                                                       node="/robots/planar2r/frame1", settle_s=10.0)
+                                                       node="/robots/planar2r/frame0/frame1", settle_s=10.0)
             release.set()
             return text, result
 
@@ -297,7 +298,7 @@ def test_derivation_over_its_time_limit_is_stopped_says_so_and_other_tabs_keep_f
             worker = next(iter(app.workers._running)).pid
             # While the worker spins, the other tab moves its arm: every move comes back.
             result = await wire_load.per_tab_classroom(url, clients=[other], rate_hz=20.0, updates=10,
-                                                       node="/robots/planar2r/frame1", settle_s=10.0)
+                                                       node="/robots/planar2r/frame0/frame1", settle_s=10.0)
             status_uuid = slow.status_widget._impl.uuid
             await slow_tab.wait_until(lambda c: "Timed out" in str(c.gui[status_uuid]["props"].get("content", "")),
                                       timeout=30.0)
@@ -326,7 +327,7 @@ def test_a_ur5_tab_keeps_no_private_copy_of_the_meshes():
                 await wire_load.wait_sliders(a, 6, timeout=60.0)
                 await wire_load.wait_sliders(b, 6, timeout=60.0)
                 sessions = await _wait_session(app, 2)
-                cached = {f"/robots/ur5/frame{i}/mesh/{name}": (v, f)
+                cached = {f"{frame_path('/robots/ur5', i)}/mesh/{name}": (v, f)
                           for i, name, v, f, *_ in mesh_arrays(sessions[0].robot)}
                 for s in sessions:
                     handles = [h for group in s.robot_scene.parts for h in group

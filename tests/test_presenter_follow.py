@@ -15,11 +15,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 import robots
+from tests.support.scene_chain import received_world_frames
 from tests.test_app_unit import _clients, _run, _running, _wait
-
-
-def _last(client, kind: str, name: str) -> dict:
-    return next(m for m in reversed(client.messages) if m.get("type") == kind and m.get("name") == name)
 
 
 def test_followers_end_on_the_presenters_last_pose_with_the_full_paths_texts():
@@ -57,12 +54,12 @@ def test_followers_end_on_the_presenters_last_pose_with_the_full_paths_texts():
             T = robots.fk(arm, final)
             for c in clients[1:]:
                 _run(loop, asyncio.sleep(0.3))  # the last messages of the round
+                shown = received_world_frames(c.messages, "/robots/ur5", len(arm.dh))  # composed as the browser does
                 for i in range(1, len(arm.dh) + 1):
-                    name = f"/robots/ur5/frame{i}"
-                    assert np.allclose(_last(c, "SetPositionMessage", name)["position"], T[i][:3, 3], atol=1e-9)
+                    assert np.allclose(shown[i][:3, 3], T[i][:3, 3], atol=1e-9), i
                     x, y, z, w = Rotation.from_matrix(T[i][:3, :3]).as_quat()
-                    got = np.array(_last(c, "SetOrientationMessage", name)["wxyz"])
-                    assert abs(abs(got @ np.array([w, x, y, z])) - 1.0) < 1e-9, (i, got)
+                    got = Rotation.from_matrix(shown[i][:3, :3]).as_quat()
+                    assert abs(abs(got @ np.array([x, y, z, w])) - 1.0) < 1e-9, (i, got)
             for f in followers:
                 assert f.pose is presenter.pose  # one Pose for the class: the presenter's, not one computed per follower
                 assert np.allclose(f.q, final)

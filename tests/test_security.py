@@ -128,7 +128,7 @@ def test_only_the_token_holder_drives_the_shared_arm():
             await presenter.set_value(presenter.uuid_of("Presenter token"), app.token)
             mine = wire_load.slider_by_prefix(presenter, "q1 ")
             await presenter.wait_until(lambda c: not c.gui[mine]["props"].get("disabled", False), timeout=20.0)
-            node = "/robots/ur5/frame1"
+            node = "/robots/ur5/frame0/frame1"
             for c in (presenter, follower, intruder):
                 c.watch_q1[node] = []
             await presenter.set_value(mine, 33.0)

@@ -23,6 +23,7 @@ import zstandard
 
 import robots
 from tests.support.browser import ConsoleLog
+from tests.support.scene_chain import received_world_frames
 
 REPO = Path(__file__).resolve().parents[2]
 POSES_DEG = ("0,-90,90,-90,-90,0", "30,-60,45,-90,10,20")
@@ -55,27 +56,6 @@ def read_viser_file(path: Path) -> dict:
     return msgpack.unpackb(inner[8 : 8 + n], raw=False, strict_map_key=False)
 
 
-def _pose_at(messages, name: str, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """(position, wxyz) of node ``name`` after every message up to time ``t``."""
-    pos = wxyz = None
-    for stamp, m in messages:
-        if stamp > t + 1e-9 or m.get("name") != name:
-            continue
-        if m["type"] == "SetPositionMessage":
-            pos = np.array(m["position"])
-        elif m["type"] == "SetOrientationMessage":
-            wxyz = np.array(m["wxyz"])
-    assert pos is not None and wxyz is not None, f"no pose recorded for {name}"
-    return pos, wxyz
-
-
-def _rotation(wxyz) -> np.ndarray:
-    w, x, y, z = wxyz / np.linalg.norm(wxyz)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
 def test_export_writes_a_self_contained_page_and_a_recording(exported):
     index, scene = exported / "index.html", exported / "scene.viser"
     assert index.is_file() and scene.is_file()
@@ -96,10 +76,10 @@ def test_recorded_frames_are_the_forward_kinematics_of_each_pose(exported):
     for t, pose in zip(times, POSES_DEG):
         q = [math.radians(float(v)) for v in pose.split(",")]
         T = robots.fk(arm, q)
-        for i in range(1, len(arm.dh) + 1):
-            pos, wxyz = _pose_at(messages, f"/robots/ur5/frame{i}", t)
-            np.testing.assert_allclose(pos, T[i][:3, 3], atol=1e-6)
-            np.testing.assert_allclose(_rotation(wxyz), T[i][:3, :3], atol=1e-6)
+        shown = received_world_frames([m for stamp, m in messages if stamp <= t + 1e-9], "/robots/ur5", len(arm.dh))
+        for i in range(1, len(arm.dh) + 1):  # each frame nested in the previous: composed as the browser does
+            np.testing.assert_allclose(shown[i][:3, 3], T[i][:3, 3], atol=1e-6)
+            np.testing.assert_allclose(shown[i][:3, :3], T[i][:3, :3], atol=1e-6)
     kinds = {m["type"] for _, m in messages}
     assert {"FrameMessage", "LabelMessage"} <= kinds
     assert any("Mesh" in k for k in kinds), kinds  # the UR5 meshes are in the file

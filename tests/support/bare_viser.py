@@ -2,7 +2,7 @@
 
 Each browser tab (client) gets its own joint sliders and two coordinate frames; moving a slider sets
 their poses and a small HTML readout, nothing else: ``/tool`` (turned about y by q5) and
-``/robots/ur5/frame1`` (turned about z by q1, named and turned like the app's DH frame 1, so the
+``/robots/ur5/frame0/frame1`` (turned about z by q1, named and turned like the app's DH frame 1, so the
 per-tab classroom scenario of ``wire_load`` reads q1 back from either server).  That is viser's own round trip with the
 least possible work in the callback, so ``benchmarks/bench_latency.py`` measures the app against it.
 
@@ -69,7 +69,7 @@ def start(*, host: str = "127.0.0.1", port: int = 0, presenter: bool = False) ->
     @server.on_client_connect
     def _(client: viser.ClientHandle) -> None:
         frame = client.scene.add_frame("/tool", axes_length=0.1, axes_radius=0.005)
-        frame1 = client.scene.add_frame("/robots/ur5/frame1", axes_length=0.1, axes_radius=0.005)
+        frame1 = client.scene.add_frame("/robots/ur5/frame0/frame1", axes_length=0.1, axes_radius=0.005)
         sliders = [
             client.gui.add_slider(f"{label} [deg]", min=-180.0, max=180.0, step=0.1, initial_value=HOME_DEG[i])
             for i, label in enumerate(JOINT_LABELS)

@@ -282,7 +282,7 @@ async def presenter_classroom(url: str, token: str, *, followers: int = 60, rate
 
 
 async def per_tab_classroom(url: str, *, tabs: int = 60, rate_hz: float = 10.0, updates: int = 30,
-                            joint: str = "q1 ", node: str = "/robots/ur5/frame1", settle_s: float = 20.0,
+                            joint: str = "q1 ", node: str = "/robots/ur5/frame0/frame1", settle_s: float = 20.0,
                             heavy_button: str | tuple[str, ...] | None = None,
                             clients: list[TimedClient] | None = None) -> ClassroomResult:
     """Every tab moves its own ``joint`` (q1) at ``rate_hz``.  With ``heavy_button`` (a button label,
