@@ -15,7 +15,9 @@ themselves are the app's (``App.executor``, ``App.waiters``, ``App.workers``): o
 
 from __future__ import annotations
 
+import functools
 import logging
+import sys
 import threading
 import time
 import traceback
@@ -26,7 +28,7 @@ from typing import TYPE_CHECKING, Any, Callable
 if TYPE_CHECKING:  # pragma: no cover
     from .server import App
 
-__all__ = ["Jobs", "SharedResults", "UserError"]
+__all__ = ["Jobs", "SharedResults", "UserError", "computed_once"]
 
 log = logging.getLogger("app")
 
@@ -231,7 +233,35 @@ class SharedResults:
                     self._values.popitem(last=False)
             return result
 
+    def clear(self) -> None:
+        """Forget every kept value (computations in flight still finish and are kept)."""
+        with self._lock:
+            self._values.clear()
+
     def in_flight(self) -> int:
         """How many keys are being computed right now."""
         with self._lock:
             return len(self._in_flight)
+
+
+def computed_once(fn: Callable) -> Callable:
+    """``fn(*args)`` computed once per process and hashable ``args``, for every tab: tabs that ask at
+    once wait for one computation (``functools.lru_cache`` would let each of 60 tabs connecting
+    together load its own copy).  A failed computation is not kept.
+
+    >>> calls = []
+    >>> @computed_once
+    ... def square(x):
+    ...     calls.append(x)
+    ...     return x * x
+    >>> square(3), square(3), calls
+    (9, 9, [3])
+    """
+    results = SharedResults(size=sys.maxsize)
+
+    @functools.wraps(fn)
+    def once(*args):
+        return results.get(args, lambda: fn(*args))
+
+    once.cache_clear = results.clear  # as functools.lru_cache's (tests start again from nothing)
+    return once

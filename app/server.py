@@ -422,13 +422,15 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
     app.attach()
     if course is not None:
         course.watch()
-    threading.Thread(target=_warm_up, args=(robots.load(robot),), name="app-warm-up", daemon=True).start()
+    threading.Thread(target=_warm_up, args=(robots.load(robot), course is not None), name="app-warm-up",
+                     daemon=True).start()
     return app
 
 
-def _warm_up(arm: robots.Robot) -> None:
-    """Load the first robot's meshes and the sympy printing in the background after start-up, so the
-    first tab does not wait for them (seconds on a busy machine)."""
+def _warm_up(arm: robots.Robot, with_course: bool) -> None:
+    """Load the first robot's meshes, the sympy printing and (without a course folder, which loads its
+    own) the built-in lessons in the background after start-up, so the first tabs do not wait for
+    them (seconds on a busy machine) nor load them each."""
     from .scene import mesh_arrays  # noqa: PLC0415
 
     try:
@@ -436,5 +438,9 @@ def _warm_up(arm: robots.Robot) -> None:
         from . import mathview  # noqa: PLC0415
 
         mathview.dh_table_html(arm)
+        if not with_course:
+            from .views.lessons import builtin_content  # noqa: PLC0415
+
+            builtin_content()  # the lessons and exercises, parsed and checked once for every tab
     except Exception:  # noqa: BLE001 - the tab will report it when it needs them
         log.debug("warm-up failed", exc_info=True)

@@ -297,7 +297,7 @@ def test_lessons_tab_end_to_end(tmp_path, monkeypatch):
     bad.write_text('title = "Broken"\n[[step]]\ntitle = "s"\nrobot = "puma"\ntext = "x"\n')
     library = load_library()
     content = tuple(load_lessons(library=library)) + tuple(load_lessons(bad, library))
-    monkeypatch.setattr(lesson_view, "_content", lambda: (library, content))
+    monkeypatch.setattr(lesson_view, "builtin_content", lambda: (library, content))
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]

@@ -36,11 +36,12 @@ from lessons.progress import progress_folder
 from lessons.render import to_html
 
 from .. import mathview, page_scripts
+from ..jobs import computed_once
 from ..scene import world_rotation
 from ..session import Session
 from . import View
 
-__all__ = ["LessonView", "PANEL_PLACES", "effective_robots", "look_at_html"]
+__all__ = ["LessonView", "PANEL_PLACES", "builtin_content", "effective_robots", "look_at_html"]
 
 log = logging.getLogger("app.lessons")
 
@@ -54,7 +55,7 @@ def content_for(session: Session):
     as last reloaded, see lessons.course) when the server has one, else the built-in content."""
     course = getattr(session.app, "course", None)
     if course is None:
-        return _content()
+        return builtin_content()
     from lessons.check import warm_up
 
     warm_up()
@@ -62,9 +63,10 @@ def content_for(session: Session):
     return cat.library, cat.lessons
 
 
-@lru_cache(maxsize=1)
-def _content():
-    """Lessons and exercises, loaded once per server (validated; broken lessons included)."""
+@computed_once
+def builtin_content():
+    """Lessons and exercises, loaded once per server (validated; broken lessons included); a class
+    connecting at once waits for the one load (the server starts it at start-up, see app.server)."""
     from lessons.check import warm_up
 
     warm_up()  # the symbolic checker's worker process starts while the first student reads
@@ -72,7 +74,7 @@ def _content():
     return library, tuple(load_lessons(library=library))
 
 
-@lru_cache(maxsize=1)
+@computed_once
 def _store() -> ProgressStore:
     return ProgressStore(progress_folder())
 

@@ -21,6 +21,7 @@ import numpy as np
 import robots
 
 from .. import mathview
+from ..jobs import SharedResults
 from ..session import Session, limits
 from . import View
 
@@ -31,6 +32,8 @@ MODELS = ("the arm's own model", "the seed's D(q) (wrong)")
 SERIES_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf")
 DEFAULT_MOVE = {"planar2r": (1.2, -0.8)}
 """Goal minus start of the default move, per robot (joint units); others: 0.6 rad / 0.05 m per joint."""
+_PLAN_SVGS = SharedResults(size=64)
+"""The plots of a plan, keyed by robot, profile, duration, start and goal (every tab starts with the same)."""
 _RTF: dict[str, float] = {}
 """Measured real-time factor per robot name (shared by the tabs of this process)."""
 
@@ -197,8 +200,9 @@ class TrajectoryView(View):
             arm = s.robot
             ref = self.plan()
         t = np.linspace(0.0, ref.duration if hasattr(ref, "duration") else float(self.duration.value), 301)
-        self.plots.content = self._plan_svgs(arm, ref, t)
         q0, q1 = ref.q(0.0), ref.q(t[-1])
+        key = (arm, self.profile.value, float(t[-1]), tuple(q0.tolist()), tuple(q1.tolist()))
+        self.plots.content = _PLAN_SVGS.get(key, lambda: self._plan_svgs(arm, ref, t))  # the class's default plan: once
         self.summary.content = mathview.note(
             f"{self.profile.value} from ({_fmt(arm, q0)}) to ({_fmt(arm, q1)}) in {t[-1]:.2f} s. Press Run.",
             color="inherit", size=0.85, block=False)
