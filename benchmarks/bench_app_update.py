@@ -239,7 +239,7 @@ def run() -> list[dict]:
         row("ur5_ik_drag_event", t_ik, "one drag event: damped least squares IK + full update"),
         {"name": "presenter_follower_update", "value": t_follow * 1e6, "unit": "us", "baseline": t_bare_follow * 1e6,
          "ratio": t_follow / t_bare_follow,
-         "note": "per follower, the presenter moving q1: Session.follow with the shared Pose (6 frame poses, the q1 "
+         "note": "per follower, the presenter moving q1: Session.follow with the shared Pose (frame 1's pose, the others nested in it; the q1 "
                  "slider, the readout) + encoding its messages as viser does; baseline: bare viser's follower update "
                  "(tests/support/bare_viser.py: 6 slider values, 2 frame poses, the readout) encoded the same way"},
         {"name": "own_arm_update_with_throttled_pass", "value": t_own * 1e6, "unit": "us",
