@@ -165,24 +165,27 @@ class App:
         if not self.sessions:
             self.workers.warm_up()  # the first symbolic derivation should not wait for sympy's import
         t0 = time.perf_counter()
-        try:
-            with session.lock:
-                with self.lock:
-                    self.sessions[client.client_id] = session
-                robot, q = self.presenter_state.snapshot() if self.presenter_state else (self.initial_robot, None)
-                session.set_follower(self.presenter_mode)
-                session.build_layout()
-                session.set_robot(robot)
-                if q is not None and len(q) == session.robot.n:
-                    session.set_pose(q)
-        except Exception as exc:  # noqa: BLE001
-            session.report(exc, "building the tab")
-            return
-        t1 = time.perf_counter()
-        for spec in VIEWS:
-            _build_view(session, spec)
-        for name in EXTRA_VIEWS:
-            _build_extra(session, name)
+        # The whole tab is one message group: viser's event loop is woken once for its ~500
+        # messages instead of once per message (a quarter of the server's CPU to connect a tab).
+        with client.atomic():
+            try:
+                with session.lock:
+                    with self.lock:
+                        self.sessions[client.client_id] = session
+                    robot, q = self.presenter_state.snapshot() if self.presenter_state else (self.initial_robot, None)
+                    session.set_follower(self.presenter_mode)
+                    session.build_layout()
+                    session.set_robot(robot)
+                    if q is not None and len(q) == session.robot.n:
+                        session.set_pose(q)
+            except Exception as exc:  # noqa: BLE001
+                session.report(exc, "building the tab")
+                return
+            t1 = time.perf_counter()
+            for spec in VIEWS:
+                _build_view(session, spec)
+            for name in EXTRA_VIEWS:
+                _build_extra(session, name)
         if self.presenter_mode:
             session.status("Following the presenter. Enter the presenter token to drive.")
         session.ready = True
@@ -429,8 +432,8 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
 
 def _warm_up(arm: robots.Robot, with_course: bool) -> None:
     """Load the first robot's meshes, the sympy printing and (without a course folder, which loads its
-    own) the built-in lessons in the background after start-up, so the first tabs do not wait for
-    them (seconds on a busy machine) nor load them each."""
+    own) the built-in lessons, and measure the simulator's speed, in the background after start-up,
+    so the first tabs do not wait for them (seconds on a busy machine) nor compute them each."""
     from .scene import mesh_arrays  # noqa: PLC0415
 
     try:
@@ -442,5 +445,8 @@ def _warm_up(arm: robots.Robot, with_course: bool) -> None:
             from .views.lessons import builtin_content  # noqa: PLC0415
 
             builtin_content()  # the lessons and exercises, parsed and checked once for every tab
+        from .views.trajectory import measured_realtime_factor  # noqa: PLC0415
+
+        measured_realtime_factor(arm)  # while the machine is quiet, before the class connects
     except Exception:  # noqa: BLE001 - the tab will report it when it needs them
         log.debug("warm-up failed", exc_info=True)

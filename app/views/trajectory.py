@@ -21,7 +21,7 @@ import numpy as np
 import robots
 
 from .. import mathview
-from ..jobs import SharedResults
+from ..jobs import SharedResults, computed_once
 from ..session import Session, limits
 from . import View
 
@@ -34,8 +34,19 @@ DEFAULT_MOVE = {"planar2r": (1.2, -0.8)}
 """Goal minus start of the default move, per robot (joint units); others: 0.6 rad / 0.05 m per joint."""
 _PLAN_SVGS = SharedResults(size=64)
 """The plots of a plan, keyed by robot, profile, duration, start and goal (every tab starts with the same)."""
-_RTF: dict[str, float] = {}
-"""Measured real-time factor per robot name (shared by the tabs of this process)."""
+_RTF: dict = {}
+"""Measured real-time factor per robot (shared by the tabs of this process)."""
+
+
+@computed_once
+def measured_realtime_factor(arm: robots.Robot) -> float:
+    """The simulator's real-time factor for ``arm`` on this machine, measured once per process (tabs
+    asking at once wait for the one measurement: 60 tabs measuring together would each see a busy
+    machine and slow the class down).  The server measures its first robot at start-up."""
+    from robots.simulate import realtime_factor  # noqa: PLC0415
+
+    _RTF[arm] = x = float(realtime_factor(arm))
+    return x
 
 
 def plot_svg(t: np.ndarray, ys: np.ndarray, *, title: str, unit: str, labels, width: int = 460,
@@ -237,22 +248,17 @@ class TrajectoryView(View):
 
     def _measure_rtf(self, arm) -> None:
         s = self.session
-        if arm.name in _RTF:
-            self._show_rtf(arm, _RTF[arm.name])
+        if arm in _RTF:
+            self._show_rtf(arm, _RTF[arm])
             return
         self.rtf.content = mathview.note("Measuring the simulator's speed…", color="#666", size=0.8, block=False)
 
-        def job():
-            from robots.simulate import realtime_factor  # noqa: PLC0415
-
-            return realtime_factor(arm)
-
         def done(x) -> None:
-            _RTF[arm.name] = float(x)
             if s.robot is arm:
                 self._show_rtf(arm, float(x))
 
-        s.run_in_background(job, on_done=done, on_error=lambda exc: None, timeout_s=60.0)
+        s.run_in_background(lambda: measured_realtime_factor(arm), on_done=done, on_error=lambda exc: None,
+                            timeout_s=60.0)
 
     def _show_rtf(self, arm, x: float) -> None:
         self.rtf.content = mathview.note(f"Simulator: RK4 at 1 kHz, {x:.1f}× real time for the {arm.title} on this "
