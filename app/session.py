@@ -165,7 +165,8 @@ class Pose:
     def frame_pose(self, i: int) -> tuple:
         """(wxyz, position) of A_i, DH frame i in frame i-1 (the scene nests each frame in the
         previous), computed once per pose and frame: only the frames a move changed are asked for."""
-        return self.cached(("frame", i), lambda: local_frame_pose(self.kin.frames, i))
+        return self.cached(("frame", i), lambda: local_frame_pose(
+            self.cached("frames_list", self.kin.frames.tolist), i))  # floats, not numpy scalars: 3 us a frame
 
 
 class Session:

@@ -234,7 +234,7 @@ def run() -> list[dict]:
         row("bare_viser_one_frame_pose", t_bare, "baseline: one frame pose (wxyz + position) in client.atomic()"),
         row("ur5_full_update", t_full, "every joint moved: kinematics + 6 frame poses + IK target + singularities + det J readout "
                                         f"(budget 1000 us: {'OK' if t_full < 1e-3 else 'OVER'})"),
-        row("ur5_q5_slider_update", t_one, "the same when only q5 moves (frames 5, 6 re-sent: the usual slider drag)"),
+        row("ur5_q5_slider_update", t_one, "the same when only q5 moves (frame 5 re-sent, frame 6 nested in it: the usual slider drag)"),
         row("ur5_matrices", t_mat, "numeric A_i, T_0^6, J as MathML (throttled to every 0.12 s)"),
         row("ur5_ik_drag_event", t_ik, "one drag event: damped least squares IK + full update"),
         {"name": "presenter_follower_update", "value": t_follow * 1e6, "unit": "us", "baseline": t_bare_follow * 1e6,
