@@ -180,8 +180,8 @@ class TrajectoryView(View):
             self.run_button.disabled = s.follower
             if s.robot is not arm:
                 return
-            self.run = run
             self.show_run(ref, run, seed)
+            self.run = run  # after its plots: whoever sees the run also sees them
             self.play(run)
 
         def failed(exc: BaseException) -> None:
