@@ -6,7 +6,8 @@ Both servers run as subprocesses on loopback ports, started the same way (``test
   one frame pose (and one small HTML text): viser's own round trip with the least work;
 * the app: ``python -m app`` with the UR5.
 
-Raw websocket clients (``tests/support/viser_wire.py``, no browser) connect and register. In each
+Raw websocket clients (``tests/support/viser_wire.py``, no browser) connect, register and, on the
+app, report that their notebook shows the Lesson tab, as every page does once loaded. In each
 round every connected client sends a ``GuiUpdateMessage`` for its own q2 slider at the same moment
 and times how long until the first scene pose message (``SetPositionMessage``,
 ``SetOrientationMessage``, ``SceneNodeUpdateMessage``) comes back on its connection.  Reported: the
@@ -27,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from tests.support import app_process, viser_wire  # noqa: E402
+from tests.support import app_process, viser_wire, wire_load  # noqa: E402
 
 CLIENT_COUNTS = (1, 20, 50, 60)
 ROUNDS = {1: 20, 20: 8, 50: 5, 60: 5}
@@ -63,6 +64,10 @@ async def _measure(url: str) -> dict[int, list[float]]:
                 client = await stack.enter_async_context(viser_wire.WireClient.connect(url))
                 await client.wait_until(lambda c: any(
                     m["props"].get("label") == SLIDER for m in c.elements("GuiSliderMessage")), timeout=60.0)
+                if any(m["props"].get("label") == wire_load.TAB_FIELD for m in client.elements()):
+                    # as a page does once loaded: its notebook shows the Lesson tab (the app computes
+                    # the Matrices and Derivation numbers only while their tab is shown)
+                    await client.set_value(client.uuid_of(wire_load.TAB_FIELD), "Lesson")
                 clients.append((client, client.slider_uuid(SLIDER)))
             latencies = []
             for round_index in range(ROUNDS[count]):
