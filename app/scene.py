@@ -31,7 +31,7 @@ import robots
 
 from .viser_internals import set_node_pose, share_mesh_arrays
 
-__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "frame_keys", "frame_path", "local_frame_pose", "quat_wxyz",
+__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "frame_keys", "frame_path", "is_label", "local_frame_pose", "quat_wxyz", "redrawn_label",
            "reach", "world_rotation"]
 
 log = logging.getLogger(__name__)
@@ -112,6 +112,27 @@ def _mesh_arrays_once(arm: robots.Robot) -> tuple[tuple, ...]:
         out.append((p.frame_index, _safe(p.name), vertices, faces, color, quat_wxyz(p.T_frame_mesh),
                     tuple(float(x) for x in p.T_frame_mesh[:3, 3])))
     return tuple(out)
+
+
+def is_label(handle) -> bool:
+    """Whether a scene handle is a 3D text label (viser ``LabelHandle``)."""
+    return type(handle).__name__ == "LabelHandle"
+
+
+def redrawn_label(scene, label):
+    """The same label drawn again as a new node beside its parent (the old one removed), for
+    :meth:`RobotScene.redraw_labels`: the page mounts it afresh (a node added again under its own
+    name would only update the one the page dropped).  Returns the new handle."""
+    name = label.name[:-len(_REDRAWN)] if label.name.endswith(_REDRAWN) else label.name + _REDRAWN
+    new = scene.add_label(name, label.text, wxyz=tuple(label.wxyz), position=tuple(label.position),
+                          visible=label.visible, font_size_mode=label.font_size_mode,
+                          font_screen_scale=label.font_screen_scale, font_scene_height=label.font_scene_height,
+                          depth_test=label.depth_test, anchor=label.anchor)
+    label.remove()
+    return new
+
+
+_REDRAWN = "_redrawn"
 
 
 def frame_path(prefix: str, i: int) -> str:
@@ -220,6 +241,14 @@ class RobotScene:
             if sent[i] != key:
                 sent[i] = key
                 set_node_pose(frames[i], *pose_of(i))
+
+    def redraw_labels(self, scene) -> None:
+        """Send the tree's labels ({i} and the DH parameters) again.  viser 1.1's page drops the 3D
+        labels that reach it while it is still starting (its label manager is not mounted yet: every
+        frame label was missing after a fast connect); the session calls this once the page reports
+        that it has loaded (``Session.tab_shown``)."""
+        self.labels = [redrawn_label(scene, h) for h in self.labels]
+        self.dh_overlays = [[redrawn_label(scene, h) if is_label(h) else h for h in group] for group in self.dh_overlays]
 
     def remove(self) -> None:
         """Remove the whole tree from the tab's scene (children go with the root)."""

@@ -165,27 +165,28 @@ class App:
         if not self.sessions:
             self.workers.warm_up()  # the first symbolic derivation should not wait for sympy's import
         t0 = time.perf_counter()
-        # The whole tab is one message group: viser's event loop is woken once for its ~500
-        # messages instead of once per message (a quarter of the server's CPU to connect a tab).
-        with client.atomic():
-            try:
-                with session.lock:
-                    with self.lock:
-                        self.sessions[client.client_id] = session
-                    robot, q = self.presenter_state.snapshot() if self.presenter_state else (self.initial_robot, None)
-                    session.set_follower(self.presenter_mode)
-                    session.build_layout()
-                    session.set_robot(robot)
-                    if q is not None and len(q) == session.robot.n:
-                        session.set_pose(q)
-            except Exception as exc:  # noqa: BLE001
-                session.report(exc, "building the tab")
-                return
-            t1 = time.perf_counter()
-            for spec in VIEWS:
-                _build_view(session, spec)
-            for name in EXTRA_VIEWS:
-                _build_extra(session, name)
+        # Not one message group (client.atomic()): viser 1.1's page then gets the whole tab in one
+        # window while it is still starting and drops the 3D labels (every frame label was missing).
+        # The labels are also sent again once the page reports it has loaded (Session.tab_shown);
+        # test_app_browser.py checks that they are drawn.
+        try:
+            with session.lock:
+                with self.lock:
+                    self.sessions[client.client_id] = session
+                robot, q = self.presenter_state.snapshot() if self.presenter_state else (self.initial_robot, None)
+                session.set_follower(self.presenter_mode)
+                session.build_layout()
+                session.set_robot(robot)
+                if q is not None and len(q) == session.robot.n:
+                    session.set_pose(q)
+        except Exception as exc:  # noqa: BLE001
+            session.report(exc, "building the tab")
+            return
+        t1 = time.perf_counter()
+        for spec in VIEWS:
+            _build_view(session, spec)
+        for name in EXTRA_VIEWS:
+            _build_extra(session, name)
         if self.presenter_mode:
             session.status("Following the presenter. Enter the presenter token to drive.")
         session.ready = True

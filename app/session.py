@@ -293,7 +293,10 @@ class Session:
         with self.lock:
             if not title or title == self._shown_tab or self.closed:
                 return
+            first = self._shown_tab is None
             self._shown_tab = title
+            if first:
+                self._redraw_labels()
             self._notify("tab")
 
     @property
@@ -571,6 +574,18 @@ class Session:
                     self._notify("throttled")
 
     # ------------------------------------------------------------------ internals
+    def _redraw_labels(self) -> None:
+        """The page has loaded (its first notebook-tab report): send every 3D label built before
+        again, since viser 1.1's page drops labels that arrive while it is still starting."""
+        with self.client.atomic():
+            if self._robot_scene is not None:
+                self._robot_scene.redraw_labels(self.scene)
+            for view in self.views.values():
+                try:
+                    view.redraw_labels()
+                except Exception as exc:  # noqa: BLE001 - one view's labels must not stop the others'
+                    log.debug("%s: labels not redrawn: %r", view.name, exc)
+
     def _need_pose(self) -> Pose:
         if self._pose is None:
             raise RuntimeError("session not built yet")

@@ -112,6 +112,15 @@ class View:
                 pass
         self.scene_nodes.clear()
 
+    def redraw_labels(self) -> None:
+        """Send this view's 3D labels again (see ``app.scene.RobotScene.redraw_labels``: a page that
+        was still starting dropped them); called once per tab, when its page reports it has loaded."""
+        from ..scene import is_label, redrawn_label  # noqa: PLC0415
+
+        for key, handle in list(self.scene_nodes.items()):
+            if is_label(handle):
+                self.scene_nodes[key] = redrawn_label(self.session.scene, handle)
+
     def remove(self) -> None:
         self.remove_scene_nodes()
 

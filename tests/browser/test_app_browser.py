@@ -146,3 +146,39 @@ def test_six_joint_angles_typed_in_a_row_all_reach_the_arm(app, new_page):
     after = wait_text_containing(page, READOUT, f"det J = {det:.4g}", changed_from=before)
     assert [slider_value(page, label) for label in LABELS] == pytest.approx(pose_deg), after
     _assert_no_traceback(page)
+
+
+def _canvas_picture(page, clip) -> np.ndarray:
+    """The 3D view's pixels in ``clip`` once two screenshots in a row agree (the render has settled)."""
+    import io  # noqa: PLC0415
+
+    from PIL import Image  # noqa: PLC0415
+
+    last = None
+    for _ in range(60):
+        now = np.asarray(Image.open(io.BytesIO(page.screenshot(clip=clip))).convert("L")).astype(int)
+        if last is not None and np.array_equal(now, last):
+            return now
+        last = now
+        page.wait_for_timeout(500)
+    return last
+
+
+def test_the_frame_labels_are_drawn_when_the_page_first_loads(app, new_page):
+    """viser 1.1's page drops the 3D labels that reach it while it is still starting (every {i} was
+    missing after a fast connect); the app sends them again once the page reports it has loaded.
+    What a person sees: unticking View > Labels changes the picture, where the labels were."""
+    page = new_page(width=1600, height=1000)
+    _open(page, app.url)
+    box = page.locator("canvas").first.bounding_box()
+    # below the software-WebGL notice headless Chromium shows at the top of the view
+    clip = {"x": box["x"], "y": box["y"] + 180, "width": box["width"], "height": box["height"] - 200}
+    page.wait_for_timeout(3000)  # the page's first tab report (every 0.25 s) and the labels sent again
+    with_labels = _canvas_picture(page, clip)
+    page.get_by_text("View", exact=True).last.click()
+    labels_box = page.get_by_label("Labels")
+    labels_box.click()
+    page.wait_for_function("() => true")
+    without = _canvas_picture(page, clip)
+    changed = int((np.abs(with_labels - without) > 60).sum())
+    assert changed > 300, f"unticking Labels changed {changed} pixels of the 3D view: the frame labels were not drawn"
