@@ -233,6 +233,11 @@ class SharedResults:
                     self._values.popitem(last=False)
             return result
 
+    def peek(self, key: Any, default: Any = None) -> Any:
+        """The kept value for ``key``, or ``default`` at once (never computes, never waits)."""
+        with self._lock:
+            return self._values.get(key, default)
+
     def clear(self) -> None:
         """Forget every kept value (computations in flight still finish and are kept)."""
         with self._lock:
@@ -254,8 +259,8 @@ def computed_once(fn: Callable) -> Callable:
     ... def square(x):
     ...     calls.append(x)
     ...     return x * x
-    >>> square(3), square(3), calls
-    (9, 9, [3])
+    >>> square.peek(3), square(3), square(3), calls, square.peek(3)
+    (None, 9, 9, [3], 9)
     """
     results = SharedResults(size=sys.maxsize)
 
@@ -263,5 +268,6 @@ def computed_once(fn: Callable) -> Callable:
     def once(*args):
         return results.get(args, lambda: fn(*args))
 
+    once.peek = lambda *args: results.peek(args)  # the value if already computed, else None
     once.cache_clear = results.clear  # as functools.lru_cache's (tests start again from nothing)
     return once

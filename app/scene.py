@@ -226,11 +226,10 @@ class RobotScene:
     def __post_init__(self) -> None:
         self._sent = [None] * len(self.frames)
 
-    def set_frames(self, T, keys=None) -> None:
-        """Pose the N moving frame nodes: T is (N + 1, 4, 4) from robots.fk (or nested lists); with
-        ``keys`` (:func:`frame_keys` of the pose) only the frames whose A_i changed are sent."""
-        keys = keys if keys is not None else [object()] * (len(self.frames) - 1)
-        self.set_frame_poses(keys, lambda i: local_frame_pose(T, i))
+    def set_frames(self, T) -> None:
+        """Pose all N moving frame nodes from T, (N + 1, 4, 4) from robots.fk (or nested lists): the
+        static export's path; a tab's updates send only the frames that moved (:meth:`set_frame_poses`)."""
+        self.set_frame_poses([object()] * (len(self.frames) - 1), lambda i: local_frame_pose(T, i))
 
     def set_frame_poses(self, keys, pose_of) -> None:
         """Pose frames 1..N: ``keys`` per frame (:func:`frame_keys`), ``pose_of(i)`` -> (wxyz,

@@ -34,8 +34,6 @@ DEFAULT_MOVE = {"planar2r": (1.2, -0.8)}
 """Goal minus start of the default move, per robot (joint units); others: 0.6 rad / 0.05 m per joint."""
 _PLAN_SVGS = SharedResults(size=64)
 """The plots of a plan, keyed by robot, profile, duration, start and goal (every tab starts with the same)."""
-_RTF: dict = {}
-"""Measured real-time factor per robot (shared by the tabs of this process)."""
 
 
 @computed_once
@@ -45,8 +43,7 @@ def measured_realtime_factor(arm: robots.Robot) -> float:
     machine and slow the class down).  The server measures its first robot at start-up."""
     from robots.simulate import realtime_factor  # noqa: PLC0415
 
-    _RTF[arm] = x = float(realtime_factor(arm))
-    return x
+    return float(realtime_factor(arm))
 
 
 def plot_svg(t: np.ndarray, ys: np.ndarray, *, title: str, unit: str, labels, width: int = 460,
@@ -248,8 +245,9 @@ class TrajectoryView(View):
 
     def _measure_rtf(self, arm) -> None:
         s = self.session
-        if arm in _RTF:
-            self._show_rtf(arm, _RTF[arm])
+        known = measured_realtime_factor.peek(arm)
+        if known is not None:
+            self._show_rtf(arm, known)
             return
         self.rtf.content = mathview.note("Measuring the simulator's speed…", color="#666", size=0.8, block=False)
 
