@@ -59,8 +59,8 @@ from __future__ import annotations
 import html
 import json
 
-__all__ = ["CANVAS_GUARD", "MIN_CANVAS_SHARE", "SEND_GUARD", "VISER_VERSION", "hidden_field_css", "on_mount", "report_tab_html",
-           "scroll_into_view", "select_tab_html"]
+__all__ = ["CANVAS_GUARD", "MIN_CANVAS_SHARE", "SEND_GUARD", "VISER_VERSION", "hidden_field_css", "on_mount",
+           "report_pixel_ratio_html", "report_tab_html", "scroll_into_view", "select_tab_html"]
 
 VISER_VERSION = "1.1.1"
 """The viser version these scripts were written for and tested with."""
@@ -253,6 +253,29 @@ def report_tab_html(uuid: str, anchor: str) -> str:
     the start).  ``anchor``: a tab title of the notebook's strip."""
     js = _REPORT.replace("{uuid}", json.dumps(uuid)).replace("{anchor}", json.dumps(anchor))
     return on_mount(js)
+
+
+_RATIO = ("const st = window.__dhRatioReport = window.__dhRatioReport || {last: null};"
+          " st.uuid = {uuid}; st.last = null;"
+          " if (!st.timer) st.timer = setInterval(() => {"
+          " const ratio = String(window.devicePixelRatio || 1); if (ratio === st.last) return;"
+          " const label = document.querySelector('label[for=\"' + CSS.escape(st.uuid) + '\"]');"
+          " const row = label && label.closest('.mantine-Flex-root');"
+          " const input = row && row.querySelector('input');"
+          " if (!input) return;"
+          " Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set.call(input, ratio);"
+          " input.dispatchEvent(new Event('input', {bubbles: true})); st.last = ratio; }, 500);")
+
+
+def report_pixel_ratio_html(uuid: str) -> str:
+    """A page's reporter of its ``window.devicePixelRatio`` (CSS px to device px: viser's camera
+    reports the canvas size in device pixels), written into the (hidden) text field ``uuid`` as
+    typing would, at the start and whenever it changes (a browser zoom); checked every 0.5 s.
+
+    >>> "devicePixelRatio" in report_pixel_ratio_html("abc")
+    True
+    """
+    return on_mount(_RATIO.replace("{uuid}", json.dumps(uuid)))
 
 
 def select_tab_html(title: str, nonce: int, anchor: str = "Lesson") -> str:

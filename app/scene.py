@@ -29,10 +29,11 @@ import numpy as np
 
 import robots
 
-from .viser_internals import set_node_pose, share_mesh_arrays
+from .label_layout import LabelSpot
+from .viser_internals import scene_nodes, set_node_pose, share_mesh_arrays
 
-__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "frame_keys", "frame_path", "is_label", "local_frame_pose", "quat_wxyz", "redrawn_label",
-           "reach", "world_rotation"]
+__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "frame_keys", "frame_path", "is_label",
+           "label_spots", "local_frame_pose", "quat_matrix", "quat_wxyz", "reach", "redrawn_label", "world_rotation"]
 
 log = logging.getLogger(__name__)
 
@@ -114,6 +115,20 @@ def _mesh_arrays_once(arm: robots.Robot) -> tuple[tuple, ...]:
     return tuple(out)
 
 
+def quat_matrix(wxyz) -> np.ndarray:
+    """(3, 3) rotation matrix of a quaternion (w, x, y, z), normalised first; the inverse of :func:`quat_wxyz`.
+
+    >>> quat_matrix(quat_wxyz([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])).round(6).tolist()
+    [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    """
+    w, x, y, z = (float(v) for v in wxyz)
+    n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
 def is_label(handle) -> bool:
     """Whether a scene handle is a 3D text label (viser ``LabelHandle``)."""
     return type(handle).__name__ == "LabelHandle"
@@ -133,6 +148,52 @@ def redrawn_label(scene, label):
 
 
 _REDRAWN = "_redrawn"
+
+
+def label_spots(scene) -> list[tuple[object, LabelSpot]]:
+    """Every label of a tab's scene that is shown (it and all its ancestors visible, screen-sized),
+    with its point in world coordinates, in order of precedence for :func:`app.label_layout.place_labels`:
+    the frame labels {i} first, then the robot's other labels (DH parameters), then the views'.
+
+    A label's point is composed from the poses of the nodes on its path (a missing ancestor is one
+    viser made up: the identity).  Empty when this viser does not list its nodes
+    (:func:`app.viser_internals.scene_nodes`)."""
+    nodes = scene_nodes(scene)
+    if not nodes:
+        return []
+    poses: dict[str, tuple | None] = {"": (np.eye(3), np.zeros(3))}
+
+    def world(path: str):
+        """(R, t) of node ``path`` in the world, or None when it or an ancestor is hidden."""
+        if path in poses:
+            return poses[path]
+        parent = world(path.rsplit("/", 1)[0])
+        handle = nodes.get(path)
+        if parent is None or (handle is not None and not handle.visible):
+            out = None
+        elif handle is None:
+            out = parent
+        else:
+            R, t = parent
+            out = (R @ quat_matrix(handle.wxyz), R @ np.asarray(handle.position, dtype=float) + t)
+        poses[path] = out
+        return out
+
+    found = []
+    for name, handle in nodes.items():
+        if not is_label(handle) or not handle.visible or handle.font_size_mode != "screen":
+            continue
+        parent = world(name.rsplit("/", 1)[0])
+        if parent is None:
+            continue
+        R, t = parent
+        point = R @ np.asarray(handle.position, dtype=float) + t
+        leaf = name.rsplit("/", 1)[-1]
+        rank = (0 if leaf in ("label", "label" + _REDRAWN) else 1) if name.startswith("/robots/") else 2
+        found.append((rank, name, handle, LabelSpot(handle.text, tuple(float(x) for x in point), handle.anchor,
+                                                    float(handle.font_screen_scale))))
+    found.sort(key=lambda item: item[:2])
+    return [(handle, spot) for _, _, handle, spot in found]
 
 
 def frame_path(prefix: str, i: int) -> str:

@@ -35,7 +35,7 @@ import robots
 from robots.workers import WorkerPool
 
 from .presenter import Presenter
-from .session import THROTTLE_S, Pose, Session
+from .session import LABEL_SETTLE_S, THROTTLE_S, Pose, Session
 from .viser_internals import one_wake, self_test, server_stopped
 from .views import VIEWS, load_view
 
@@ -84,6 +84,8 @@ class App:
     _due: dict = field(default_factory=dict)
     """Session -> None: tabs whose throttled handlers wait for the refresher (insertion ordered)."""
     _due_wake: threading.Event = field(default_factory=threading.Event)
+    _labels_due: dict = field(default_factory=dict)
+    """Session -> deadline (``time.monotonic()``): tabs whose 3D labels wait to be laid out (``labels_due``)."""
     _trim_timer: threading.Timer | None = None
     _gate: "PresenterGate | None" = None
     _class_progress: "ClassProgress | None" = None
@@ -239,9 +241,18 @@ class App:
             self._due[session] = None
         self._due_wake.set()
 
+    def labels_due(self, session: Session) -> None:
+        """The arm or the camera of ``session`` moved: lay its 3D labels out (``Session.layout_labels``,
+        ~1.5 ms for the UR5) once both have been still for LABEL_SETTLE_S; not on every update of a
+        drag, nor for every follower on every move of the presenter."""
+        with self.lock:
+            self._labels_due[session] = time.monotonic() + LABEL_SETTLE_S
+        self._due_wake.set()
+
     def _throttle_loop(self) -> None:
         """The refresher thread: runs each waiting tab's throttled handlers THROTTLE_S after their
-        last run (one thread for the whole class instead of a timer thread per slider move)."""
+        last run, and lays out the labels of tabs that have been still (one thread for the whole
+        class instead of a timer thread per slider move)."""
         while not self._stop.is_set():
             self._due_wake.wait(1.0)
             if self._stop.is_set() or server_stopped(self.server):
@@ -255,13 +266,20 @@ class App:
                     for s in ready:
                         del self._due[s]
                     left = [s for s in waiting if s not in ready]
-                with one_wake([s.client for s in ready if not s.closed]):  # one wake of viser's loop for all
+                    settled = [s for s, deadline in self._labels_due.items() if s.closed or deadline <= now]
+                    for s in settled:
+                        del self._labels_due[s]
+                    deadlines = list(self._labels_due.values())
+                with one_wake([s.client for s in ready + settled if not s.closed]):  # one wake of viser's loop for all
                     for s in ready:
                         if not s.closed:
                             s.run_throttled()
-                if not left:
+                    for s in settled:
+                        if not s.closed:
+                            s.layout_labels()
+                if not left and not deadlines:
                     break
-                wait = min(s.last_throttled for s in left) + THROTTLE_S - time.monotonic()
+                wait = min([s.last_throttled + THROTTLE_S for s in left] + deadlines) - time.monotonic()
                 if wait > 0 and self._stop.wait(wait):
                     return
 

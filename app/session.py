@@ -31,6 +31,10 @@ Changing things (any thread; every call takes ``session.lock``, re-entrant):
     ``set_overlays(frames=, labels=, meshes=, dh_row=)``   arguments left out keep their state.
     ``highlight_links(indices, color)`` / ``clear_highlight()``   DH frames 0..N, RGB 0-255.
     ``frame_camera()``             point the camera at the whole arm.
+    ``labels_moved()``             a view drew, showed or moved 3D labels outside a pose change or a
+                                   guarded callback: they are laid out again once still
+                                   (``layout_labels``: each label beside its point where it covers
+                                   no other, for this tab's camera; :mod:`app.label_layout`).
     ``status(text)``               the one-line status under the robot selector.
 Where views put things:
     ``notebook_tab(title)``        a tab of the notebook panel (``with tab: session.gui.add_...``);
@@ -94,8 +98,10 @@ from lessons.model import Overlays
 from robots.singularity import highlight as singular_highlight
 
 from .jobs import Jobs
-from .page_scripts import hidden_field_css, report_tab_html
-from .scene import RobotScene, build_robot_scene, frame_camera, frame_keys, local_frame_pose, quat_wxyz
+from .label_layout import ScreenCamera, place_labels
+from .page_scripts import hidden_field_css, report_pixel_ratio_html, report_tab_html
+from .scene import (RobotScene, build_robot_scene, frame_camera, frame_keys, label_spots, local_frame_pose, quat_matrix,
+                    quat_wxyz)
 from .viser_internals import gui_uuid
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -104,13 +110,18 @@ if TYPE_CHECKING:  # pragma: no cover
     from .server import App
     from .views import View
 
-__all__ = ["ORDER", "Overlays", "Pose", "Session", "THROTTLE_S", "limits", "status_html"]
+__all__ = ["LABEL_SETTLE_S", "ORDER", "Overlays", "Pose", "Session", "THROTTLE_S", "limits",
+           "status_html"]
 
 log = logging.getLogger("app")
 
 HIGHLIGHT = (235, 40, 40)
 THROTTLE_S = 0.12
 """``on_pose(..., throttled=True)`` handlers run at most this often while the arm moves (plus once after)."""
+
+LABEL_SETTLE_S = 0.3
+"""The 3D labels are laid out again once the arm and the camera have been still this long
+(``Session.layout_labels``); during a drag they keep their places."""
 
 ORDER = {"robot": 0, "status": 1, "joints": 10, "singularity": 20, "view": 30, "simulation": 40, "other": 50}
 """Where things sit in the controls panel (top to bottom)."""
@@ -203,6 +214,7 @@ class Session:
         self._followed_slow: Pose | None = None
         self._shared_handlers: dict[str, list[Callable]] = {}
         self._shown_tab: str | None = None
+        self._pixel_ratio = 1.0
 
     # ------------------------------------------------------------------ state
     @property
@@ -273,6 +285,8 @@ class Session:
             gui.main_panel.set_width(controls)
         self._status = gui.add_html(status_html("Ready."), order=ORDER["status"])
         self._watch_notebook_tab()
+        self._watch_pixel_ratio()
+        self.client.camera.on_update(lambda _camera: self.labels_moved())
 
     def _watch_notebook_tab(self) -> None:
         """The page reports the notebook tab it shows into a hidden text field (viser does not tell
@@ -286,6 +300,61 @@ class Session:
             return
         gui.add_html(hidden_field_css(uuid) + report_tab_html(uuid, FIRST_TAB), order=ORDER["other"] + 90.1)
         box.on_update(self.guard(lambda _e: self.tab_shown(box.value)))
+
+    def _watch_pixel_ratio(self) -> None:
+        """The page reports its ``devicePixelRatio`` (viser's camera reports the canvas in device
+        pixels; the labels are sized in CSS pixels): :func:`app.page_scripts.report_pixel_ratio_html`."""
+        gui = self.gui
+        box = gui.add_text("Page pixel ratio", "", order=ORDER["other"] + 91)
+        uuid = gui_uuid(box)
+        if uuid is None:
+            box.remove()
+            return
+        gui.add_html(hidden_field_css(uuid) + report_pixel_ratio_html(uuid), order=ORDER["other"] + 91.1)
+
+        def reported(_event) -> None:
+            try:
+                ratio = float(box.value)
+            except ValueError:
+                return
+            if math.isfinite(ratio) and 0.25 <= ratio <= 8.0 and ratio != self._pixel_ratio:
+                self._pixel_ratio = ratio
+                self.labels_moved()
+
+        box.on_update(self.guard(reported))
+
+    def labels_moved(self) -> None:
+        """Something moved the 3D labels on this tab's screen (the arm, the camera, a label added or
+        shown): they are laid out again shortly (:meth:`layout_labels`, once things are still)."""
+        due = getattr(self.app, "labels_due", None)
+        if due is not None and not self.closed:
+            due(self)
+
+    def layout_labels(self) -> int:
+        """Give every shown 3D label the anchor that keeps it clear of the others on this tab's screen
+        (:func:`app.label_layout.place_labels`, for the tab's own camera); returns how many labels
+        changed anchor.  0 before the page has reported its camera."""
+        with self.lock:
+            if self.closed:
+                return 0
+            camera = self.client.camera
+            try:
+                width, height = float(camera.image_width), float(camera.image_height)
+                view = ScreenCamera(quat_matrix(camera.wxyz), tuple(camera.position), float(camera.fov),
+                                    width / self._pixel_ratio, height / self._pixel_ratio)
+            except (AssertionError, AttributeError, TypeError, ValueError):  # no camera message yet
+                return 0
+            if width <= 0 or height <= 0 or not 0.0 < view.fov < math.pi:
+                return 0
+            pairs = label_spots(self.scene)
+            anchors = place_labels([spot for _, spot in pairs], view)
+            changed = 0
+            with self.client.atomic():
+                for (handle, spot), anchor in zip(pairs, anchors):
+                    if anchor != spot.anchor:
+                        handle.anchor = anchor
+                        changed += 1
+            return changed
 
     def tab_shown(self, title: str) -> None:
         """The page shows notebook tab ``title`` now (its report arrives in the hidden field; a test may
@@ -344,6 +413,8 @@ class Session:
         self._shared_handlers.setdefault(key, []).append(fn)
 
     def _notify(self, kind: str) -> None:
+        if kind in _MOVES_LABELS:
+            self.labels_moved()
         for fn in self._subscribers[kind]:
             try:
                 fn(self)
@@ -528,7 +599,17 @@ class Session:
         return self.jobs.call_worker(fn, *args, timeout_s=timeout_s, progress_text=progress_text)
 
     def guard(self, fn: Callable) -> Callable:
-        return self.jobs.guard(fn)
+        """``fn`` as a viser callback: an error goes to the status line (:meth:`app.jobs.Jobs.guard`),
+        and afterwards the 3D labels are laid out again soon (a button, box or list may have drawn,
+        shown or moved some)."""
+        guarded = self.jobs.guard(fn)
+
+        def callback(*args, **kwargs):
+            try:
+                return guarded(*args, **kwargs)
+            finally:
+                self.labels_moved()
+        return callback
 
     def report(self, exc: BaseException, where: str) -> None:
         self.jobs.report(exc, where)
@@ -623,6 +704,10 @@ class Session:
         for c, links in by_color.items():
             sc.highlight(links, c)
         sc.show_z_lines(lines)
+
+
+_MOVES_LABELS = frozenset({"pose", "robot", "overlays", "tab"})
+"""Events after which the 3D labels may stand elsewhere on screen (or others are shown)."""
 
 
 # ---------------------------------------------------------------------- helpers for the views

@@ -20,6 +20,9 @@ clearly whether the fast path is on:
   tab (each wake is a ``call_soon_threadsafe``: a write to the loop's self-pipe, ~10 % of the
   server's samples with 200 followers): holds each tab's ``AsyncMessageBuffer.atomic_counter``
   and releases them together.
+* :func:`scene_nodes` - a tab's scene nodes by name (``scene._handle_from_node_name``), so that
+  the label layout can compose a label's world position from its ancestors' poses
+  (``app.scene.label_spots``).
 * :func:`server_stopped` - whether ``server.stop()`` ended viser's event-loop thread
   (``server._websock_server._server_thread``), so our own threads can end with it.
 """
@@ -33,8 +36,8 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["FastPath", "cache_prop_hints", "gui_uuid", "one_wake", "self_test", "server_stopped", "set_node_pose",
-           "share_mesh_arrays"]
+__all__ = ["FastPath", "cache_prop_hints", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped",
+           "set_node_pose", "share_mesh_arrays"]
 
 log = logging.getLogger("app")
 
@@ -106,6 +109,13 @@ def gui_uuid(handle) -> str | None:
     or None on a viser laid out differently."""
     uuid = getattr(getattr(handle, "_impl", None), "uuid", None)
     return uuid if isinstance(uuid, str) else None
+
+
+def scene_nodes(scene) -> dict | None:
+    """A snapshot of the scene's nodes, name -> handle (viser ``SceneApi``, e.g. ``client.scene``),
+    or None on a viser laid out differently (the labels then keep the anchors they were built with)."""
+    nodes = getattr(scene, "_handle_from_node_name", None)
+    return dict(nodes) if isinstance(nodes, dict) else None
 
 
 def cache_prop_hints() -> bool:
@@ -207,16 +217,18 @@ def server_stopped(server) -> bool:
 class FastPath:
     """The result of :func:`self_test`: which shortcuts work on this viser."""
 
-    def __init__(self, poses: bool, meshes: bool, stop_check: bool, hints: bool = False, wakes: bool = False) -> None:
+    def __init__(self, poses: bool, meshes: bool, stop_check: bool, hints: bool = False, wakes: bool = False,
+                 nodes: bool = False) -> None:
         self.poses, self.meshes, self.stop_check, self.hints, self.wakes = poses, meshes, stop_check, hints, wakes
+        self.nodes = nodes
 
     @property
     def on(self) -> bool:
-        return self.poses and self.meshes and self.stop_check and self.hints and self.wakes
+        return self.poses and self.meshes and self.stop_check and self.hints and self.wakes and self.nodes
 
     def __repr__(self) -> str:
         return (f"FastPath(poses={self.poses}, meshes={self.meshes}, stop_check={self.stop_check}, "
-                f"hints={self.hints}, wakes={self.wakes})")
+                f"hints={self.hints}, wakes={self.wakes}, nodes={self.nodes})")
 
 
 def self_test(server) -> FastPath:
@@ -224,7 +236,7 @@ def self_test(server) -> FastPath:
     the fast path is on, WARNING naming what is off (the app still works, only slower)."""
     import viser  # noqa: PLC0415
 
-    poses = meshes = hints = False
+    poses = meshes = hints = nodes = False
     try:
         if cache_prop_hints():
             import typing  # noqa: PLC0415
@@ -234,6 +246,7 @@ def self_test(server) -> FastPath:
                 and probe._prop_hints is server.scene.add_frame("/_app_self_test_hints/b", visible=False)._prop_hints
             probe.remove()
         node = server.scene.add_frame("/_app_self_test", show_axes=False, visible=False)
+        nodes = (scene_nodes(server.scene) or {}).get("/_app_self_test") is node
         poses = set_node_pose(node, (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) \
             and bool(np.allclose(node.position, 0.0))
         node.remove()
@@ -251,16 +264,17 @@ def self_test(server) -> FastPath:
         log.debug("viser self-test failed", exc_info=True)
     stop_check = getattr(getattr(server, "_websock_server", None), "_server_thread", None) is not None
     wakes = _buffer_layout_ok()
-    result = FastPath(poses, meshes, stop_check, hints, wakes)
+    result = FastPath(poses, meshes, stop_check, hints, wakes, nodes)
     if result.on:
         log.info("viser %s: fast path on (node poses, shared meshes, stop check, type hints per class, one wake "
-                 "per broadcast)",
+                 "per broadcast, scene nodes by name)",
                  viser.__version__)
     else:
         off = [name for name, ok in (("node poses via _queue_scene_message", poses),
                                      ("shared mesh arrays", meshes), ("server stop check", stop_check),
                                      ("type hints cached per props class", hints),
-                                     ("one event-loop wake per broadcast", wakes)) if not ok]
+                                     ("one event-loop wake per broadcast", wakes),
+                                     ("scene nodes by name (the labels keep their first anchors)", nodes)) if not ok]
         log.warning("viser %s: fast path OFF for %s - app/viser_internals.py falls back to the public API "
                     "(slower per update, more memory per tab)", viser.__version__, ", ".join(off))
     return result

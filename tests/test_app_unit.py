@@ -430,3 +430,74 @@ def test_every_lesson_panel_name_says_where_to_look():
     line = look_at_html(("dh_table", "matrices", "jacobian"))
     assert "<b>Matrices</b> (the DH table, Aᵢ and T, J)" in line
     assert look_at_html(()) == ""
+
+
+# ------------------------------------------------------------------------------ 3D labels kept apart
+def _camera_looking_at(position, target, width, height, fov):
+    """A ViewerCameraMessage of a camera at ``position`` looking at ``target`` (z up), from scipy."""
+    from scipy.spatial.transform import Rotation as R_
+
+    forward = np.subtract(target, position) / np.linalg.norm(np.subtract(target, position))
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    x, y, z, w = R_.from_matrix(np.stack([right, np.cross(forward, right), forward], axis=1)).as_quat()
+    from tests.support.viser_wire import camera_message
+
+    m = camera_message()
+    m.update(wxyz=[w, x, y, z], position=list(position), look_at=list(target), image_width=width,
+             image_height=height, fov=fov)
+    return m
+
+
+def _screen_boxes(labels, camera):
+    """Each received label's box on the client's screen: an independent pinhole projection of its
+    received world point, the box of its text at its received anchor (app.label_layout's sizes)."""
+    from app.label_layout import anchor_box, text_size
+
+    R = Rotation.from_quat([*camera["wxyz"][1:], camera["wxyz"][0]]).as_matrix()
+    f = 0.5 * camera["image_height"] / math.tan(0.5 * camera["fov"])
+    out = {}
+    for name, label in labels.items():
+        x, y, z = R.T @ (np.asarray(label["point"]) - camera["position"])
+        if z <= 0:
+            continue
+        uv = (0.5 * camera["image_width"] + f * x / z, 0.5 * camera["image_height"] + f * y / z)
+        out[name] = anchor_box(label["anchor"], uv, text_size(label["text"], label["font_scale"]))
+    return out
+
+
+def _overlaps(boxes):
+    from app.label_layout import overlap
+
+    names = sorted(boxes)
+    return [(a, b) for i, a in enumerate(names) for b in names[i + 1:] if overlap(boxes[a], boxes[b]) > 0]
+
+
+def test_the_labels_a_tab_receives_never_overlap_on_its_screen():
+    """UR5 with the DH parameters of row 1 shown, seen from six sides: from most of them the labels
+    as first built cover each other ({3}/{4}/{5} at the wrist, {0}, {1} and "d₁ = ..." at the base);
+    the server re-anchors them for the tab's own camera once it is still, so that none covers another."""
+    from tests.support.scene_chain import received_labels
+
+    with _running(robot="ur5") as (app, url):
+        with _clients(url) as (loop, (c,)):
+            _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
+            session = next(iter(app.sessions.values()))
+            session.set_overlays(dh_row=1)
+            _run(loop, c.wait_until(timeout=20, condition=lambda cl: len(received_labels(cl.messages)) == 8))
+            first = {name: {**label, "anchor": label["first_anchor"]}
+                     for name, label in received_labels(c.messages, first_anchors=True).items()}
+            assert len(first) == 8, sorted(first)            # {0}..{6} and d₁ (a₁ = 0 joins it)
+            covered_as_built = 0
+            for azimuth in range(0, 360, 60):
+                a = math.radians(azimuth)
+                camera = _camera_looking_at([1.6 * math.cos(a), 1.6 * math.sin(a), 0.5], [0.0, 0.0, 0.35], 900, 1000, 0.9)
+                covered_as_built += bool(_overlaps(_screen_boxes(first, camera)))
+                _run(loop, c.send(camera))
+
+                def apart(cl):
+                    labels = received_labels(cl.messages)
+                    return len(labels) == 8 and not _overlaps(_screen_boxes(labels, camera))
+
+                _run(loop, c.wait_until(timeout=20, condition=apart))
+            assert covered_as_built >= 4, "these cameras were meant to show labels that cover each other as built"

@@ -318,9 +318,10 @@ class DerivationView(View):
         """What the current step talks about, as world segments: key -> (start, end, label).
 
         A centre-of-mass, velocity or inertia step of link i: r_ci, from o_0 to the centre of mass
-        of link i; an angular-velocity step of link i: the joint axes z_0 .. z_{i-1} it sums."""
+        of link i; an angular-velocity step of link i: the joint axes z_0 .. z_{i-1} it sums.
+        Nothing while the page shows another notebook tab (the Lesson's own drawing is on the arm then)."""
         model, arm = self.model, session.robot
-        if model is None or self.model_source != ROBOT or arm.links is None:
+        if model is None or self.model_source != ROBOT or arm.links is None or not session.showing(TAB):
             return {}
         s = model.steps[self.step]
         if not s.links:
@@ -343,6 +344,7 @@ class DerivationView(View):
 
     def draw_step(self, session: Session) -> None:
         """Draw the current step's vectors (and remove the previous step's)."""
+        session.labels_moved()
         vectors = self.step_vectors(session)
         wanted = set(vectors) | {f"{k}_label" for k in vectors}
         for key in [k for k in self.scene_nodes if k not in wanted]:
@@ -501,6 +503,7 @@ class DerivationView(View):
             self.render_numbers(force=True)
 
     def _tab_changed(self, session: Session) -> None:
+        self.draw_step(session)  # the step's vectors are drawn while this tab is shown only
         if self._numbers_stale and session.showing(TAB):
             self._numbers_stale = False
             self.show_numbers(session)

@@ -8,13 +8,11 @@ on every drag event; while dragging, the gizmo is not moved back to the tool.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from robots.ik import solve_ik
 
-from ..scene import quat_wxyz, reach, world_rotation
+from ..scene import quat_matrix, quat_wxyz, reach, world_rotation
 from ..session import Session
 from . import View
 
@@ -96,7 +94,7 @@ class IkView(View):
             self._dragging = True
         handle = event.target
         T = np.eye(4)
-        T[:3, :3] = _quat_to_matrix(handle.wxyz)
+        T[:3, :3] = quat_matrix(handle.wxyz)
         T[:3, 3] = handle.position
         self.drag_to(T)
         if phase == "end":
@@ -109,15 +107,4 @@ class IkView(View):
     def remove(self) -> None:
         self.checkbox.remove()
         super().remove()
-
-
-def _quat_to_matrix(wxyz) -> np.ndarray:
-    w, x, y, z = (float(v) for v in wxyz)
-    n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
-    w, x, y, z = w / n, x / n, y / n, z / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
 

@@ -138,6 +138,7 @@ class IkGhostsView(View):
         return [f"{k + 1}: {', '.join(lab)}" for k, lab in enumerate(self.labels)]
 
     def redraw(self, session: Session) -> None:
+        session.labels_moved()
         with session.lock:
             if "frame0" not in self.scene_nodes:
                 return

@@ -474,6 +474,7 @@ class LessonView(View):
     def redraw_ghosts(self, session: Session) -> None:
         """Draw the step's DH table (and the arm the student's table implies) at the current q;
         a drawing whose robot is not shown is removed."""
+        session.labels_moved()
         ghost = (ghost_robot(self.ghost_table), self.ghost_table.robot) if self.ghost_table else (None, None)
         for key, (arm, base), color, title in (
                 ("ghost", ghost, GHOST_COLOR, self.ghost_table.title if self.ghost_table else ""),

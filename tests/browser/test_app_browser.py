@@ -182,3 +182,52 @@ def test_the_frame_labels_are_drawn_when_the_page_first_loads(app, new_page):
     without = _canvas_picture(page, clip)
     changed = int((np.abs(with_labels - without) > 60).sum())
     assert changed > 300, f"unticking Labels changed {changed} pixels of the 3D view: the frame labels were not drawn"
+
+
+def _blobs(mask: np.ndarray, min_px: int = 60) -> list[tuple[int, int, int, int, int]]:
+    """Connected regions of a boolean picture grown by one pixel: (pixels, x0, y0, x1, y1) of each
+    with at least ``min_px`` pixels."""
+    grown = mask.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            grown |= np.roll(np.roll(mask, dy, 0), dx, 1)
+    seen = np.zeros(mask.shape, bool)
+    out = []
+    for y, x in zip(*np.nonzero(grown)):
+        if seen[y, x]:
+            continue
+        seen[y, x] = True
+        todo, pixels, ys, xs = [(y, x)], 0, [], []
+        while todo:
+            cy, cx = todo.pop()
+            pixels += 1
+            ys.append(cy)
+            xs.append(cx)
+            for ny, nx in ((cy + 1, cx), (cy - 1, cx), (cy, cx + 1), (cy, cx - 1)):
+                if 0 <= ny < mask.shape[0] and 0 <= nx < mask.shape[1] and grown[ny, nx] and not seen[ny, nx]:
+                    seen[ny, nx] = True
+                    todo.append((ny, nx))
+        if pixels >= min_px:
+            out.append((pixels, min(xs), min(ys), max(xs), max(ys)))
+    return out
+
+
+@pytest.mark.parametrize("size", [(1600, 1000), (1280, 720)])
+def test_no_frame_label_covers_another(app, new_page, size):
+    """What a person sees: the UR5's seven frame labels {0}..{6} are seven separate boxes on screen
+    (at the home pose {3}, {4} and {5} sit within 10 cm; viser's fixed anchors let them meet), so
+    the picture with the labels differs from the one without in seven separate places."""
+    page = new_page(width=size[0], height=size[1])
+    _open(page, app.url)
+    box = page.locator("canvas").first.bounding_box()
+    clip = {"x": box["x"], "y": box["y"] + 180, "width": box["width"], "height": box["height"] - 200}
+    page.get_by_text("View", exact=True).last.click()
+    for name in ("Frames", "Meshes"):   # the labels alone on the grid
+        page.get_by_label(name, exact=True).click()
+    page.wait_for_timeout(1500)         # the layout runs once the view has been still for 0.3 s
+    with_labels = _canvas_picture(page, clip)
+    page.get_by_label("Labels", exact=True).click()
+    page.wait_for_function("() => true")
+    without = _canvas_picture(page, clip)
+    blobs = _blobs(np.abs(with_labels - without) > 40)
+    assert len(blobs) == 7, f"{len(blobs)} separate label boxes on screen, not 7: {sorted(blobs)}"

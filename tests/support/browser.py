@@ -167,8 +167,14 @@ def choose_option(page, label: str, option: str) -> None:
     """Pick ``option`` in the viser dropdown (Mantine Select) labelled ``label``."""
     row_input = slider_row(page, label).locator("input.mantine-Select-input")
     row_input.wait_for(timeout=TIMEOUT_MS)
-    row_input.click(force=True, timeout=TIMEOUT_MS)
     choice = page.get_by_role("option", name=option, exact=True)
+    for _ in range(3):   # (a click may land while the page is busy and open no list: close, open again)
+        row_input.click(force=True, timeout=TIMEOUT_MS)
+        try:
+            choice.wait_for(timeout=10_000)
+            break
+        except Exception:  # noqa: BLE001 - playwright's TimeoutError
+            page.keyboard.press("Escape")
     choice.wait_for(timeout=TIMEOUT_MS)
     choice.click(force=True, timeout=TIMEOUT_MS)
 

@@ -61,3 +61,52 @@ def received_world_frames(messages: Sequence[dict], prefix: str, n: int) -> list
     """Frames 0..n of the robot at ``prefix`` (e.g. ``/robots/ur5``) in its root, as received."""
     messages = list(messages)
     return world_frames(last_pose(messages, frame_path(prefix, i)) for i in range(n + 1))
+
+
+def received_labels(messages: Sequence[dict], *, first_anchors: bool = False) -> dict[str, dict]:
+    """The 3D labels a client shows after ``messages``: name -> {"text", "anchor", "font_scale",
+    "point"} (world point, composed over every ancestor's received pose, as the browser's scene graph
+    does), for the labels that exist and are visible with all their ancestors; ``first_anchors``:
+    also "first_anchor", the anchor each label was created with."""
+    created: dict[str, str] = {}              # node name -> its creation message type
+    labels: dict[str, dict] = {}
+    visible: dict[str, bool] = {}
+    messages = list(messages)
+    for m in messages:
+        kind, name = m["type"], m.get("name")
+        if kind.endswith("Message") and "props" in m and name is not None:
+            created[name] = kind
+            visible[name] = True
+            if kind == "LabelMessage":
+                props = m["props"]
+                labels[name] = {"text": props["text"], "anchor": props["anchor"], "first_anchor": props["anchor"],
+                                "font_scale": float(props["font_screen_scale"]), "mode": props["font_size_mode"]}
+        elif kind == "RemoveSceneNodeMessage":
+            for gone in [n for n in created if n == name or n.startswith(name + "/")]:
+                created.pop(gone)
+                labels.pop(gone, None)
+        elif kind == "SetSceneNodeVisibilityMessage":
+            visible[name] = bool(m["visible"])
+        elif kind == "SceneNodeUpdateMessage" and name in labels:
+            updates = m["updates"]
+            if "anchor" in updates:
+                labels[name]["anchor"] = updates["anchor"]
+            if "text" in updates:
+                labels[name]["text"] = updates["text"]
+    out = {}
+    for name, label in labels.items():
+        parts = name.split("/")
+        chain = ["/".join(parts[:k]) for k in range(2, len(parts) + 1)]   # "/a", "/a/b", ..., name
+        if label["mode"] != "screen" or not all(visible.get(p, True) for p in chain):
+            continue
+        T = np.eye(4)
+        for path in chain:
+            position, wxyz = last_pose(messages, path)
+            A = np.eye(4)
+            A[:3, :3] = rotation(wxyz)
+            A[:3, 3] = position
+            T = T @ A
+        if not first_anchors:
+            label = {k: v for k, v in label.items() if k != "first_anchor"}
+        out[name] = {**label, "point": T[:3, 3]}
+    return out
