@@ -258,7 +258,9 @@ def report_tab_html(uuid: str, anchor: str) -> str:
 _RATIO = ("const st = window.__dhRatioReport = window.__dhRatioReport || {last: null};"
           " st.uuid = {uuid}; st.last = null;"
           " if (!st.timer) st.timer = setInterval(() => {"
-          " const ratio = String(window.devicePixelRatio || 1); if (ratio === st.last) return;"
+          " const c = [...document.querySelectorAll('canvas')].reduce((a, b) => !a || b.width > a.width ? b : a, null);"
+          " if (!c || !c.clientWidth) return;"
+          " const ratio = String(Math.round(1000 * c.width / c.clientWidth) / 1000); if (ratio === st.last) return;"
           " const label = document.querySelector('label[for=\"' + CSS.escape(st.uuid) + '\"]');"
           " const row = label && label.closest('.mantine-Flex-root');"
           " const input = row && row.querySelector('input');"
@@ -268,11 +270,13 @@ _RATIO = ("const st = window.__dhRatioReport = window.__dhRatioReport || {last: 
 
 
 def report_pixel_ratio_html(uuid: str) -> str:
-    """A page's reporter of its ``window.devicePixelRatio`` (CSS px to device px: viser's camera
-    reports the canvas size in device pixels), written into the (hidden) text field ``uuid`` as
-    typing would, at the start and whenever it changes (a browser zoom); checked every 0.5 s.
+    """A page's reporter of the 3D canvas' pixel ratio (its drawing buffer's width over its CSS
+    width: viser's camera reports the canvas size in buffer pixels, and viser caps and lowers the
+    ratio under load, so it is not ``window.devicePixelRatio``), written into the (hidden) text
+    field ``uuid`` as typing would, once the canvas is there and whenever it changes; checked
+    every 0.5 s.
 
-    >>> "devicePixelRatio" in report_pixel_ratio_html("abc")
+    >>> "clientWidth" in report_pixel_ratio_html("abc")
     True
     """
     return on_mount(_RATIO.replace("{uuid}", json.dumps(uuid)))

@@ -215,6 +215,7 @@ class Session:
         self._shared_handlers: dict[str, list[Callable]] = {}
         self._shown_tab: str | None = None
         self._pixel_ratio = 1.0
+        self._labels_redrawn = False
 
     # ------------------------------------------------------------------ state
     @property
@@ -302,8 +303,10 @@ class Session:
         box.on_update(self.guard(lambda _e: self.tab_shown(box.value)))
 
     def _watch_pixel_ratio(self) -> None:
-        """The page reports its ``devicePixelRatio`` (viser's camera reports the canvas in device
-        pixels; the labels are sized in CSS pixels): :func:`app.page_scripts.report_pixel_ratio_html`."""
+        """The page reports its canvas' pixel ratio (viser's camera reports the canvas in buffer
+        pixels; the labels are sized in CSS pixels): :func:`app.page_scripts.report_pixel_ratio_html`.
+        Its first report also tells that the page has loaded (on a phone, whose notebook is
+        closed, no notebook tab is reported)."""
         gui = self.gui
         box = gui.add_text("Page pixel ratio", "", order=ORDER["other"] + 91)
         uuid = gui_uuid(box)
@@ -320,6 +323,7 @@ class Session:
             if math.isfinite(ratio) and 0.25 <= ratio <= 8.0 and ratio != self._pixel_ratio:
                 self._pixel_ratio = ratio
                 self.labels_moved()
+            self._page_loaded()
 
         box.on_update(self.guard(reported))
 
@@ -362,11 +366,17 @@ class Session:
         with self.lock:
             if not title or title == self._shown_tab or self.closed:
                 return
-            first = self._shown_tab is None
             self._shown_tab = title
-            if first:
-                self._redraw_labels()
+            self._page_loaded()
             self._notify("tab")
+
+    def _page_loaded(self) -> None:
+        """The page has reported something, so it has loaded: send its 3D labels again, once."""
+        with self.lock:
+            if self._labels_redrawn or self.closed:
+                return
+            self._labels_redrawn = True
+            self._redraw_labels()
 
     @property
     def shown_tab(self) -> str | None:
@@ -656,7 +666,7 @@ class Session:
 
     # ------------------------------------------------------------------ internals
     def _redraw_labels(self) -> None:
-        """The page has loaded (its first notebook-tab report): send every 3D label built before
+        """The page has loaded (its first report, :meth:`_page_loaded`): send every 3D label built before
         again, since viser 1.1's page drops labels that arrive while it is still starting."""
         with self.client.atomic():
             if self._robot_scene is not None:
