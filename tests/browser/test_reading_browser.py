@@ -55,6 +55,10 @@ def test_a_derivation_step_draws_what_it_talks_about(planar_app, new_page):
     assert drawn, "no drawing of the step in the 3D view"
     choose_option(page, "Current step", _derivation_option(3))   # angular velocity of link 1: the axis z_0
     until(page, lambda: "z₀" in scene.labels() and com not in scene.labels(), "z0 drawn, r_c1 gone")
+    open_tab(page, "Lesson")        # the Lesson's own drawing is on the arm then: the step's vectors go
+    until(page, lambda: "z₀" not in scene.labels(), "the derivation's z0 gone while the Lesson tab is shown")
+    open_tab(page, "Derivation")
+    until(page, lambda: "z₀" in scene.labels(), "z0 drawn again with the Derivation tab")
 
 
 def test_a_lesson_step_that_changes_robot_or_pose_reframes_the_camera(planar_app, new_page):
