@@ -305,8 +305,8 @@ class Session:
     def _watch_pixel_ratio(self) -> None:
         """The page reports its canvas' pixel ratio (viser's camera reports the canvas in buffer
         pixels; the labels are sized in CSS pixels): :func:`app.page_scripts.report_pixel_ratio_html`.
-        Its first report also tells that the page has loaded (on a phone, whose notebook is
-        closed, no notebook tab is reported)."""
+        (Not a sign that the page has loaded: it comes as soon as the canvas is there, and labels
+        sent again that early were dropped as well.)"""
         gui = self.gui
         box = gui.add_text("Page pixel ratio", "", order=ORDER["other"] + 91)
         uuid = gui_uuid(box)
@@ -323,7 +323,6 @@ class Session:
             if math.isfinite(ratio) and 0.25 <= ratio <= 8.0 and ratio != self._pixel_ratio:
                 self._pixel_ratio = ratio
                 self.labels_moved()
-            self._page_loaded()
 
         box.on_update(self.guard(reported))
 
@@ -371,7 +370,7 @@ class Session:
             self._notify("tab")
 
     def _page_loaded(self) -> None:
-        """The page has reported something, so it has loaded: send its 3D labels again, once."""
+        """The page has reported its notebook tab, so it has loaded: send its 3D labels again, once."""
         with self.lock:
             if self._labels_redrawn or self.closed:
                 return
