@@ -221,17 +221,22 @@ _TABS = ("const tabs = [...document.querySelectorAll('[role=tablist]')]"
          ".flatMap(s => [...s.querySelectorAll('[role=tab]')]);")
 """JavaScript: ``tabs``, every tab button of the strip(s) holding the anchor tab ``A``."""
 
+_TYPE_INTO_FIELD = (" const label = document.querySelector('label[for=\"' + CSS.escape(st.uuid) + '\"]');"
+                    " const row = label && label.closest('.mantine-Flex-root');"
+                    " const input = row && row.querySelector('input');"
+                    " if (!input) return;"   # not rendered yet: the next tick tries again
+                    " Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set.call(input, VALUE);"
+                    " input.dispatchEvent(new Event('input', {bubbles: true}));")
+"""JavaScript: type ``VALUE`` into the hidden text field whose wire id is ``st.uuid``, as typing would
+(React's ``input`` event: viser sends it to the server like any edit); returns when it is not there yet."""
+
 _REPORT = ("if (!window.__dhTabReport) { window.__dhTabReport = {last: null}; setInterval(() => {"
            " const st = window.__dhTabReport; const A = st.anchor; " + _TABS +
            " const on = tabs.filter(t => t.getAttribute('aria-selected') === 'true').map(t => t.title);"
            " const title = on.find(t => !(st.seen || []).includes(t)) || (st.last === null ? on[0] : undefined);"
            " if (title === undefined || title === st.last) { st.seen = on; return; }"
-           " const label = document.querySelector('label[for=\"' + CSS.escape(st.uuid) + '\"]');"
-           " const row = label && label.closest('.mantine-Flex-root');"
-           " const input = row && row.querySelector('input');"
-           " if (!input) return;"   # not rendered yet: the next tick tries again
-           " Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set.call(input, title);"
-           " input.dispatchEvent(new Event('input', {bubbles: true})); st.last = title; st.seen = on;"
+           + _TYPE_INTO_FIELD.replace("VALUE", "title") +
+           " st.last = title; st.seen = on;"
            " }, 250); }"
            " window.__dhTabReport.uuid = {uuid}; window.__dhTabReport.anchor = {anchor}; window.__dhTabReport.last = null;")
 
@@ -261,12 +266,7 @@ _RATIO = ("const st = window.__dhRatioReport = window.__dhRatioReport || {last: 
           " const c = [...document.querySelectorAll('canvas')].reduce((a, b) => !a || b.width > a.width ? b : a, null);"
           " if (!c || !c.clientWidth) return;"
           " const ratio = String(Math.round(1000 * c.width / c.clientWidth) / 1000); if (ratio === st.last) return;"
-          " const label = document.querySelector('label[for=\"' + CSS.escape(st.uuid) + '\"]');"
-          " const row = label && label.closest('.mantine-Flex-root');"
-          " const input = row && row.querySelector('input');"
-          " if (!input) return;"
-          " Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set.call(input, ratio);"
-          " input.dispatchEvent(new Event('input', {bubbles: true})); st.last = ratio; }, 500);")
+          + _TYPE_INTO_FIELD.replace("VALUE", "ratio") + " st.last = ratio; }, 500);")
 
 
 def report_pixel_ratio_html(uuid: str) -> str:

@@ -215,7 +215,6 @@ class Session:
         self._shared_handlers: dict[str, list[Callable]] = {}
         self._shown_tab: str | None = None
         self._pixel_ratio = 1.0
-        self._labels_redrawn = False
 
     # ------------------------------------------------------------------ state
     @property
@@ -365,17 +364,11 @@ class Session:
         with self.lock:
             if not title or title == self._shown_tab or self.closed:
                 return
+            first = self._shown_tab is None
             self._shown_tab = title
-            self._page_loaded()
+            if first:
+                self._redraw_labels()
             self._notify("tab")
-
-    def _page_loaded(self) -> None:
-        """The page has reported its notebook tab, so it has loaded: send its 3D labels again, once."""
-        with self.lock:
-            if self._labels_redrawn or self.closed:
-                return
-            self._labels_redrawn = True
-            self._redraw_labels()
 
     @property
     def shown_tab(self) -> str | None:
@@ -665,7 +658,7 @@ class Session:
 
     # ------------------------------------------------------------------ internals
     def _redraw_labels(self) -> None:
-        """The page has loaded (its first report, :meth:`_page_loaded`): send every 3D label built before
+        """The page has loaded (its first notebook-tab report): send every 3D label built before
         again, since viser 1.1's page drops labels that arrive while it is still starting."""
         with self.client.atomic():
             if self._robot_scene is not None:
