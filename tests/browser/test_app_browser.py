@@ -130,6 +130,50 @@ def test_presenter_drives_and_follower_follows(presenter_app, new_page):
     _assert_no_traceback(follower)
 
 
+def _labels_checkbox(page):
+    """View > Labels of ``page`` (the folder opened first when it is closed)."""
+    box = page.get_by_label("Labels", exact=True)
+    if not box.is_visible():
+        page.get_by_text("View", exact=True).last.click()
+    box.wait_for(state="visible")
+    return box
+
+
+def test_followers_see_the_frame_labels_apart_on_their_own_screens(presenter_app, new_page):
+    """Presenter mode at 1280x720 (a projector and two student laptops): the presenter turns the
+    frames and meshes off and the labels off and on again; on each follower's screen the labels
+    {0}..{6} then appear as seven separate boxes.  The followers' pages are the slow ones here
+    (three software-rendered pages on one machine take up to a minute to draw their first labels),
+    so the wait is long; a page that lost its labels would never show them."""
+    size = {"width": 1280, "height": 720}
+    presenter, followers = new_page(**size), [new_page(**size), new_page(**size)]
+    for page in (presenter, *followers):
+        _open(page, presenter_app.url)
+    slider_row(presenter, "Presenter token").locator("input").fill(presenter_app.token)
+    set_slider(presenter, LABELS[0], 45.0)   # waits for the token to be accepted (the box editable)
+    for follower in followers:
+        wait_slider_value(follower, LABELS[0], 45.0)
+    _labels_checkbox(presenter)
+    for name in ("Frames", "Meshes", "Labels"):
+        presenter.get_by_label(name, exact=True).click()
+    boxes = [page.locator("canvas").first.bounding_box() for page in followers]
+    clips = [{"x": b["x"], "y": b["y"] + 180, "width": b["width"], "height": b["height"] - 200} for b in boxes]
+    without = []
+    for follower, clip in zip(followers, clips):
+        checkbox = _labels_checkbox(follower)
+        follower.wait_for_function("box => !box.checked", arg=checkbox.element_handle(), timeout=60_000)
+        without.append(_canvas_picture(follower, clip))
+    presenter.get_by_label("Labels", exact=True).click()
+    for k, (follower, clip, bare) in enumerate(zip(followers, clips, without)):
+        blobs = []
+        for _ in range(40):                  # up to 40 settled pictures, >= 20 s apart from the first
+            blobs = _blobs(np.abs(_canvas_picture(follower, clip) - bare) > 40)
+            if len(blobs) == 7:
+                break
+            follower.wait_for_timeout(2000)
+        assert len(blobs) == 7, f"follower {k + 1}: {len(blobs)} separate label boxes on screen, not 7: {sorted(blobs)}"
+
+
 def test_six_joint_angles_typed_in_a_row_all_reach_the_arm(app, new_page):
     """viser's page sends one panel's edits through a 50 ms throttle that keeps only the latest
     message: six boxes typed in a row (faster than a person, as a test script or a paste does) must
