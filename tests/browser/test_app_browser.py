@@ -130,6 +130,12 @@ def test_presenter_drives_and_follower_follows(presenter_app, new_page):
     _assert_no_traceback(follower)
 
 
+def _view_clip(page) -> dict:
+    """The 3D view's screenshot clip, below the software-WebGL notice headless Chromium shows at its top."""
+    box = page.locator("canvas").first.bounding_box()
+    return {"x": box["x"], "y": box["y"] + 180, "width": box["width"], "height": box["height"] - 200}
+
+
 def _labels_checkbox(page):
     """View > Labels of ``page`` (the folder opened first when it is closed)."""
     box = page.get_by_label("Labels", exact=True)
@@ -156,8 +162,7 @@ def test_followers_see_the_frame_labels_apart_on_their_own_screens(presenter_app
     _labels_checkbox(presenter)
     for name in ("Frames", "Meshes", "Labels"):
         presenter.get_by_label(name, exact=True).click()
-    boxes = [page.locator("canvas").first.bounding_box() for page in followers]
-    clips = [{"x": b["x"], "y": b["y"] + 180, "width": b["width"], "height": b["height"] - 200} for b in boxes]
+    clips = [_view_clip(page) for page in followers]
     without = []
     for follower, clip in zip(followers, clips):
         checkbox = _labels_checkbox(follower)
@@ -166,7 +171,7 @@ def test_followers_see_the_frame_labels_apart_on_their_own_screens(presenter_app
     presenter.get_by_label("Labels", exact=True).click()
     for k, (follower, clip, bare) in enumerate(zip(followers, clips, without)):
         blobs = []
-        for _ in range(40):                  # up to 40 settled pictures, >= 20 s apart from the first
+        for _ in range(40):                  # up to 40 settled pictures, 2 s or more apart
             blobs = _blobs(np.abs(_canvas_picture(follower, clip) - bare) > 40)
             if len(blobs) == 7:
                 break
@@ -214,14 +219,10 @@ def test_the_frame_labels_are_drawn_when_the_page_first_loads(app, new_page):
     What a person sees: unticking View > Labels changes the picture, where the labels were."""
     page = new_page(width=1600, height=1000)
     _open(page, app.url)
-    box = page.locator("canvas").first.bounding_box()
-    # below the software-WebGL notice headless Chromium shows at the top of the view
-    clip = {"x": box["x"], "y": box["y"] + 180, "width": box["width"], "height": box["height"] - 200}
+    clip = _view_clip(page)
     page.wait_for_timeout(3000)  # the page's first tab report (every 0.25 s) and the labels sent again
     with_labels = _canvas_picture(page, clip)
-    page.get_by_text("View", exact=True).last.click()
-    labels_box = page.get_by_label("Labels")
-    labels_box.click()
+    _labels_checkbox(page).click()
     page.wait_for_function("() => true")
     without = _canvas_picture(page, clip)
     changed = int((np.abs(with_labels - without) > 60).sum())
@@ -263,9 +264,8 @@ def test_no_frame_label_covers_another(app, new_page, size):
     the picture with the labels differs from the one without in seven separate places."""
     page = new_page(width=size[0], height=size[1])
     _open(page, app.url)
-    box = page.locator("canvas").first.bounding_box()
-    clip = {"x": box["x"], "y": box["y"] + 180, "width": box["width"], "height": box["height"] - 200}
-    page.get_by_text("View", exact=True).last.click()
+    clip = _view_clip(page)
+    _labels_checkbox(page)
     for name in ("Frames", "Meshes"):   # the labels alone on the grid
         page.get_by_label(name, exact=True).click()
     page.wait_for_timeout(1500)         # the layout runs once the view has been still for 0.3 s
