@@ -45,9 +45,9 @@ def test_the_whole_planar2r_derivation_is_one_document_with_a_current_step(plana
     assert "current step" in current and "Christoffel symbol c121 = c211" in " ".join(current.split())
     maths = page.evaluate("() => [...document.querySelectorAll('math')].map(m => m.textContent)")
     assert any("c121" in "".join(m.split()) for m in maths), "no MathML of c_121 on the page"
-    # the step's LaTeX is there to copy
-    assert page.locator("textarea").evaluate_all(
-        "(els, want) => els.some(e => e.value.includes(want))", target.latex[:20])
+    # the step's LaTeX is there to copy (its box is a message after the marker's: waited for alike)
+    page.wait_for_function("want => [...document.querySelectorAll('textarea')].some(e => e.value.includes(want))",
+                           arg=target.latex[:20], timeout=90_000)
     # numbers at the pose: Ḋ - 2C is skew-symmetric
     page.get_by_text("evaluate at current pose", exact=True).click(force=True, timeout=TIMEOUT_MS)
     _wait_text(page, "skew-symmetric ✓")
