@@ -176,19 +176,22 @@ class App:
                 with self.lock:
                     self.sessions[client.client_id] = session
                 robot, q = self.presenter_state.snapshot() if self.presenter_state else (self.initial_robot, None)
-                session.set_follower(self.presenter_mode)
-                session.build_layout()
-                session.set_robot(robot)
-                if q is not None and len(q) == session.robot.n:
-                    session.set_pose(q)
+                with one_wake([client]):
+                    session.set_follower(self.presenter_mode)
+                    session.build_layout()
+                    session.set_robot(robot)
+                    if q is not None and len(q) == session.robot.n:
+                        session.set_pose(q)
         except Exception as exc:  # noqa: BLE001
             session.report(exc, "building the tab")
             return
         t1 = time.perf_counter()
         for spec in VIEWS:
-            _build_view(session, spec)
+            with one_wake([client]):
+                _build_view(session, spec)
         for name in EXTRA_VIEWS:
-            _build_extra(session, name)
+            with one_wake([client]):
+                _build_extra(session, name)
         if self.presenter_mode:
             session.status("Following the presenter. Enter the presenter token to drive.")
         session.ready = True

@@ -15,6 +15,14 @@ clearly whether the fast path is on:
 * :func:`cache_prop_hints` - viser evaluates the type hints of a handle's props class once per
   handle (``typing.get_type_hints``, a few hundred handles per UR5 tab: half the server's CPU to
   connect a tab); this caches them once per class (``AssignablePropsBase._prop_hints``).
+* :func:`fast_pose_setters` - viser's scene-node pose setters compare the new pose with the old
+  one by ``np.allclose`` (~20 us each, twice per node made: a fifth of the server's CPU to build a
+  tab); this compares the 3 or 4 numbers in Python, with ``np.allclose``'s tolerances
+  (``_scene_handles._set_pose_vector``).
+* :func:`fast_prop_casts` - viser casts every assigned GUI/scene property by its type hint, and
+  builds four ``npt.NDArray[...]`` aliases to compare the hint with on each call (~10 % of the
+  server's CPU to build a tab); this builds them once and returns a plain-class hint's value at once
+  (``AssignablePropsBase._cast_value_recursive``, same answers: checked by the self-test).
 * :func:`one_wake` - groups the messages queued for many tabs (the presenter's broadcaster
   drawing every follower) and wakes viser's event loop once for all of them, instead of once per
   tab (each wake is a ``call_soon_threadsafe``: a write to the loop's self-pipe, ~10 % of the
@@ -36,7 +44,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["FastPath", "cache_prop_hints", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped",
+__all__ = ["FastPath", "cache_prop_hints", "fast_pose_setters", "fast_prop_casts", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped",
            "set_node_pose", "share_mesh_arrays"]
 
 log = logging.getLogger("app")
@@ -151,6 +159,115 @@ def cache_prop_hints() -> bool:
     return True
 
 
+RTOL, ATOL = 1e-5, 1e-8
+"""``np.allclose``'s default tolerances: |new - old| <= ATOL + RTOL |old| counts as unchanged."""
+
+
+def _pose_unchanged(new, old) -> bool:
+    """``np.allclose(new, old)`` for two short vectors of floats, without numpy's per-call overhead.
+
+    >>> _pose_unchanged((1.0, 0.0, 0.0), [1.0 + 1e-9, 0.0, 0.0]), _pose_unchanged((1.0, 0.0, 0.0), [1.001, 0.0, 0.0])
+    (True, False)
+    """
+    return len(new) == len(old) and all(a == b or abs(a - b) <= ATOL + RTOL * abs(b) for a, b in zip(new, old))
+
+
+def fast_pose_setters() -> bool:
+    """Make viser's ``node.wxyz = ...`` / ``node.position = ...`` compare with :func:`_pose_unchanged`
+    instead of ``np.allclose`` (the same answer for finite poses: a NaN is never unchanged, as
+    there).  viser sets both once per node it makes, so this is a fifth of the server's CPU to build a
+    tab (py-spy: ``_set_pose_vector`` 18 % of 60 tabs connecting at once, 13 % in ``allclose``).
+    Idempotent; returns True when installed, False on a viser laid out differently (nothing changed)."""
+    try:
+        from viser import _scene_api, _scene_handles  # noqa: PLC0415
+    except ImportError:
+        return False
+    current = getattr(_scene_handles, "_set_pose_vector", None)
+    cast_vector = getattr(_scene_api, "cast_vector", None)
+    if getattr(current, "__name__", "") == "_fast_set_pose_vector":
+        return True
+    if current is None or cast_vector is None:
+        return False
+    import inspect  # noqa: PLC0415
+
+    if list(inspect.signature(current).parameters) != ["current", "value", "length", "queue", "make_message"]:
+        return False
+
+    def _fast_set_pose_vector(current, value, length, queue, make_message) -> None:
+        value_cast = cast_vector(value, length)
+        if _pose_unchanged(value_cast, current.tolist()):
+            return
+        current[:] = value_cast
+        queue(make_message(value_cast))
+
+    _fast_set_pose_vector.viser_original = current  # the tests compare the two
+    _scene_handles._set_pose_vector = _fast_set_pose_vector
+    return True
+
+
+def fast_prop_casts() -> bool:
+    """Install a faster ``AssignablePropsBase._cast_value_recursive`` (the one viser 1.1 has, with its
+    ``npt.NDArray[...]`` hints built once, and a hint that is a plain class - str, float, bool, a
+    dataclass - answered at once: no branch of viser's would change such a value).  Idempotent;
+    returns True when installed and it gives viser's answers on a sample of hints, False otherwise
+    (viser's own is kept)."""
+    try:
+        import numpy.typing as npt  # noqa: PLC0415
+        from viser import _assignable_props_api as props_api  # noqa: PLC0415
+    except ImportError:
+        return False
+    base = getattr(props_api, "AssignablePropsBase", None)
+    colors_to_uint8 = getattr(props_api, "colors_to_uint8", None)
+    original = getattr(base, "_cast_value_recursive", None)
+    if getattr(original, "__name__", "") == "_fast_cast_value_recursive":
+        return True
+    if original is None or colors_to_uint8 is None:
+        return False
+    f16, f32, f64, u8 = (npt.NDArray[t] for t in (np.float16, np.float32, np.float64, np.uint8))
+
+    def _fast_cast_value_recursive(self, hint, value, prop_name: str):
+        if isinstance(hint, type):
+            return value
+        if hint == f16:
+            return np.asarray(value).astype(np.float16)
+        if hint == f32:
+            return np.asarray(value).astype(np.float32)
+        if hint == f64:
+            return np.asarray(value).astype(np.float64)
+        if hint == u8 and "color" in prop_name:
+            return colors_to_uint8(value)
+        if isinstance(value, np.ndarray):
+            return value
+        args = getattr(hint, "__args__", None)
+        if isinstance(value, tuple) and getattr(hint, "__origin__", None) is tuple and args is not None \
+                and len(args) == 2 and args[1] is ...:
+            return tuple(_fast_cast_value_recursive(self, args[0], item, prop_name) for item in value)
+        return value
+
+    import typing  # noqa: PLC0415
+
+    samples = [(str, "a", "label"), (float, 1, "x"), (f32, [1, 2], "points"), (f64, (1.0, 2.0), "p"),
+               (u8, np.array([10, 20, 30]), "color"), (typing.Tuple[str, ...], ("a", "b"), "tab_labels"),
+               (tuple[f32, ...], ([1.0], [2.0]), "points"), (typing.Optional[str], None, "hint"),
+               (typing.Literal["a", "b"], "a", "anchor"), (tuple[int, int], (1, 2), "size")]
+    probe = type("_CastProbe", (), {"_cast_value_recursive": original})()  # viser's, recursing into itself
+    for hint, value, name in samples:
+        try:
+            mine, theirs = _fast_cast_value_recursive(None, hint, value, name), original(probe, hint, value, name)
+        except Exception:  # noqa: BLE001 - a viser laid out differently: keep its own
+            log.debug("fast prop casts: sample %r failed", hint, exc_info=True)
+            return False
+        same = type(mine) is type(theirs) and (np.array_equal(mine, theirs) if isinstance(mine, np.ndarray)
+                                               else all(np.array_equal(a, b) for a, b in zip(mine, theirs))
+                                               if isinstance(mine, tuple) else mine == theirs)
+        if not same:
+            log.debug("fast prop casts: %r differs for %r", value, hint)
+            return False
+    _fast_cast_value_recursive.viser_original = original  # the tests compare the two
+    base._cast_value_recursive = _fast_cast_value_recursive
+    return True
+
+
 def _message_buffer(client):
     """The per-tab outgoing ``AsyncMessageBuffer`` of a viser ``ClientHandle`` (None if laid out differently)."""
     get = getattr(getattr(client, "_websock_connection", None), "get_message_buffer", None)
@@ -218,17 +335,19 @@ class FastPath:
     """The result of :func:`self_test`: which shortcuts work on this viser."""
 
     def __init__(self, poses: bool, meshes: bool, stop_check: bool, hints: bool = False, wakes: bool = False,
-                 nodes: bool = False) -> None:
+                 nodes: bool = False, pose_setters: bool = False, casts: bool = False) -> None:
         self.poses, self.meshes, self.stop_check, self.hints, self.wakes = poses, meshes, stop_check, hints, wakes
-        self.nodes = nodes
+        self.nodes, self.pose_setters, self.casts = nodes, pose_setters, casts
 
     @property
     def on(self) -> bool:
-        return self.poses and self.meshes and self.stop_check and self.hints and self.wakes and self.nodes
+        return self.poses and self.meshes and self.stop_check and self.hints and self.wakes and self.nodes \
+            and self.pose_setters and self.casts
 
     def __repr__(self) -> str:
         return (f"FastPath(poses={self.poses}, meshes={self.meshes}, stop_check={self.stop_check}, "
-                f"hints={self.hints}, wakes={self.wakes}, nodes={self.nodes})")
+                f"hints={self.hints}, wakes={self.wakes}, nodes={self.nodes}, pose_setters={self.pose_setters}, "
+                f"casts={self.casts})")
 
 
 def self_test(server) -> FastPath:
@@ -236,7 +355,8 @@ def self_test(server) -> FastPath:
     the fast path is on, WARNING naming what is off (the app still works, only slower)."""
     import viser  # noqa: PLC0415
 
-    poses = meshes = hints = nodes = False
+    poses = meshes = hints = nodes = pose_setters = False
+    casts = fast_prop_casts()
     try:
         if cache_prop_hints():
             import typing  # noqa: PLC0415
@@ -247,6 +367,10 @@ def self_test(server) -> FastPath:
             probe.remove()
         node = server.scene.add_frame("/_app_self_test", show_axes=False, visible=False)
         nodes = (scene_nodes(server.scene) or {}).get("/_app_self_test") is node
+        if fast_pose_setters():
+            node.position = (0.5, 0.25, 0.125)
+            node.wxyz = (0.0, 1.0, 0.0, 0.0)
+            pose_setters = node.position.tolist() == [0.5, 0.25, 0.125] and node.wxyz.tolist() == [0.0, 1.0, 0.0, 0.0]
         poses = set_node_pose(node, (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) \
             and bool(np.allclose(node.position, 0.0))
         node.remove()
@@ -264,17 +388,19 @@ def self_test(server) -> FastPath:
         log.debug("viser self-test failed", exc_info=True)
     stop_check = getattr(getattr(server, "_websock_server", None), "_server_thread", None) is not None
     wakes = _buffer_layout_ok()
-    result = FastPath(poses, meshes, stop_check, hints, wakes, nodes)
+    result = FastPath(poses, meshes, stop_check, hints, wakes, nodes, pose_setters, casts)
     if result.on:
         log.info("viser %s: fast path on (node poses, shared meshes, stop check, type hints per class, one wake "
-                 "per broadcast, scene nodes by name)",
+                 "per broadcast, scene nodes by name, pose setters without np.allclose, property casts)",
                  viser.__version__)
     else:
         off = [name for name, ok in (("node poses via _queue_scene_message", poses),
                                      ("shared mesh arrays", meshes), ("server stop check", stop_check),
                                      ("type hints cached per props class", hints),
                                      ("one event-loop wake per broadcast", wakes),
-                                     ("scene nodes by name (the labels keep their first anchors)", nodes)) if not ok]
+                                     ("scene nodes by name (the labels keep their first anchors)", nodes),
+                                     ("pose setters without np.allclose", pose_setters),
+                                     ("property casts with the array hints built once", casts)) if not ok]
         log.warning("viser %s: fast path OFF for %s - app/viser_internals.py falls back to the public API "
                     "(slower per update, more memory per tab)", viser.__version__, ", ".join(off))
     return result

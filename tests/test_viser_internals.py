@@ -123,3 +123,75 @@ def test_one_wake_falls_back_to_each_clients_own_message_group():
         log.append("body")
     assert log[:2] == [("enter", "a"), ("enter", "b")] and log[2] == "body"
     assert sorted(log[3:]) == [("exit", "a"), ("exit", "b")]
+
+
+def _queued(make_message):
+    """A queue that records what it is given, and the message factory's messages."""
+    sent = []
+    return sent, sent.append, make_message
+
+
+def test_fast_pose_setters_skip_and_send_as_np_allclose_decides():
+    """Random pose vectors near and far from the current one: the fast setter sends a message (and
+    writes the vector) exactly when viser's own, with ``np.allclose``, does."""
+    import numpy as np  # noqa: PLC0415
+    from viser import _scene_handles  # noqa: PLC0415
+
+    assert viser_internals.fast_pose_setters()
+    assert viser_internals.fast_pose_setters()  # idempotent
+    fast = _scene_handles._set_pose_vector
+    theirs = fast.viser_original
+    rng = np.random.default_rng(7)
+    decisions = []
+    for _ in range(400):
+        length = int(rng.choice([3, 4]))
+        old = rng.normal(size=length) * rng.choice([1e-9, 1.0, 1e3])
+        step = rng.choice([0.0, 1e-12, 1e-9, 1e-7, 1e-5, 1e-3, 1.0])
+        new = old + step * rng.normal(size=length) * np.abs(old).max()
+        if rng.random() < 0.05:
+            new[0] = np.nan
+        results = []
+        for fn in (fast, theirs):
+            current = old.copy()
+            sent = []
+            fn(current, tuple(float(x) for x in new), length, sent.append, lambda v: ("pose", v))
+            results.append((len(sent), np.array_equal(current, old, equal_nan=True)))
+        assert results[0] == results[1], (old, new, results)
+        decisions.append(results[0][0])
+    assert 0 < sum(decisions) < len(decisions)  # both outcomes were tried
+
+
+def test_fast_prop_casts_give_viser_s_answers(server):
+    """The faster ``_cast_value_recursive`` returns what viser's own returns for the hints of real
+    GUI and scene props, and assigning through it still casts (float32 points, uint8 colours)."""
+    import numpy as np  # noqa: PLC0415
+    from viser import _assignable_props_api  # noqa: PLC0415
+
+    assert viser_internals.fast_prop_casts()
+    fast = _assignable_props_api.AssignablePropsBase._cast_value_recursive
+    theirs = fast.viser_original
+    frame = server.scene.add_frame("/casts_frame", show_axes=False)
+    segments = server.scene.add_line_segments("/casts_lines", np.zeros((1, 2, 3)), (10, 20, 30))
+    slider = server.gui.add_slider("casts", min=0.0, max=1.0, step=0.1, initial_value=0.5)
+    try:
+        values = {float: 2, int: 3, str: "x", bool: True}
+        for handle in (frame, segments, slider):
+            for name, hint in handle._prop_hints.items():
+                for value in (values.get(hint, None), (1.0, 2.0), np.ones((2, 3)), "text"):
+                    try:
+                        expected = theirs(handle, hint, value, name)
+                    except Exception:  # noqa: BLE001 - a value this hint cannot take: skip it
+                        continue
+                    got = fast(handle, hint, value, name)
+                    assert type(got) is type(expected), (name, hint, value)
+                    if isinstance(got, np.ndarray):
+                        assert got.dtype == expected.dtype
+                        assert np.array_equal(got, expected, equal_nan=got.dtype.kind == "f")
+                    else:
+                        assert np.array_equal(np.asarray(got, dtype=object), np.asarray(expected, dtype=object))
+        segments.points = [[[0, 0, 0], [1, 2, 3]]]
+        segments.colors = np.array([[[200, 10, 10], [200, 10, 10]]])
+        assert segments.points.dtype == np.float32 and segments.points[0, 1].tolist() == [1.0, 2.0, 3.0]
+        assert segments.colors.dtype == np.uint8
+    finally:
+        frame.remove(), segments.remove(), slider.remove()
