@@ -12,6 +12,10 @@ Scene tree (slash paths; a child's pose is relative to its parent):
         .../dh_d, dh_d_label            d_{i+1} along z_i      (the "DH parameters of row i+1" overlay)
         .../dh_a, dh_a_label            a_i along x_i          (same overlay, row i)
 
+The z-axis lines and the DH-parameter overlays are hidden until asked for, and most tabs never ask:
+they are made the first time they are shown (:meth:`RobotScene.show_z_lines`,
+:meth:`RobotScene.set_overlays`), which keeps a tab quick to connect (a UR5 tab is ~30 nodes fewer).
+
 Frame i's own pose is A_i = (T_0^{i-1})^-1 T_0^i, which depends on joint i's variable alone: moving
 joint k re-sends one pose, frame k's (the children follow in the browser), instead of frames k..N.  The tree belongs to the tab's
 session (``Session.robot_scene``); a robot switch removes it whole and builds the next robot's.
@@ -273,14 +277,19 @@ class RobotScene:
     base_colors: dict[int, tuple[int, int, int]]
     """id(handle) -> its own colour (restored by clear_highlight)."""
     z_lines: list
-    """Per frame 0..N-1: a long line along z_i, hidden unless a singularity is explained."""
+    """Per frame 0..N-1: a long line along z_i, hidden unless a singularity is explained (None until
+    first shown)."""
     dh_overlays: list[list]
-    """Per DH row i = 1..N (index i - 1): [d segment, d label, a segment, a label]."""
+    """Per DH row i = 1..N (index i - 1): [d segment, a segment, its labels] (empty until first shown)."""
     uses_meshes: bool
     highlighted: set[int] = field(default_factory=set)
     frame_visible: bool = True
     label_visible: bool = True
     mesh_visible: bool = True
+    scene: object = None
+    """The viser scene the tree is in (client.scene): the lazily made nodes go there."""
+    prefix: str = ""
+    """The tree's root path."""
     _sent: list = field(default_factory=list)
     """The key of the last pose sent per frame (its joint variable), to skip unchanged frames."""
 
@@ -307,7 +316,7 @@ class RobotScene:
         labels that reach it while it is still starting (its label manager is not mounted yet: every
         frame label was missing after a fast connect); the session calls this once the page reports
         that it has loaded (``Session.tab_shown``)."""
-        self.labels = [redrawn_label(scene, h) for h in self.labels]
+        self.labels = [redrawn_label(scene, h) for h in self.labels]  # (the overlays made so far: later ones come after)
         self.dh_overlays = [[redrawn_label(scene, h) if is_label(h) else h for h in group] for group in self.dh_overlays]
 
     def remove(self) -> None:
@@ -332,6 +341,8 @@ class RobotScene:
                 for h in group:
                     h.visible = meshes
         if dh_row is not False:
+            if isinstance(dh_row, int) and 1 <= dh_row <= len(self.dh_overlays) and not self.dh_overlays[dh_row - 1]:
+                self.dh_overlays[dh_row - 1] = _add_dh_row(self.scene, self.arm, self.prefix, dh_row)
             for i, group in enumerate(self.dh_overlays, start=1):
                 for h in group:
                     h.visible = dh_row == i
@@ -346,9 +357,14 @@ class RobotScene:
             self.highlighted.add(i)
 
     def show_z_lines(self, indices) -> None:
+        """Show the long lines along z_j for the given frames j (0..N-1), hide the others."""
         wanted = set(indices)
+        for j in wanted:
+            if 0 <= j < len(self.z_lines) and self.z_lines[j] is None:
+                self.z_lines[j] = _add_z_line(self.scene, self.arm, self.prefix, j)
         for j, h in enumerate(self.z_lines):
-            h.visible = j in wanted
+            if h is not None:
+                h.visible = j in wanted
 
     def clear_highlight(self) -> None:
         for i in self.highlighted:
@@ -356,7 +372,8 @@ class RobotScene:
                 h.color = self.base_colors[id(h)]
         self.highlighted.clear()
         for h in self.z_lines:
-            h.visible = False
+            if h is not None:
+                h.visible = False
 
 
 def world_rotation(arm: robots.Robot) -> np.ndarray:
@@ -411,10 +428,6 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
                                       position=(side * axes_length * 0.15, side * axes_length * 0.15, axes_length * 0.3),
                                       anchor="bottom-left" if side > 0 else "bottom-right", font_screen_scale=0.9))
         parts.append([])
-        if i < N:
-            z_lines.append(scene.add_line_segments(
-                f"{path}/zaxis", np.array([[[0.0, 0.0, -0.8 * L], [0.0, 0.0, 0.8 * L]]]),
-                AXIS_LINE_COLOR, thickness=3.0, thickness_units="screen", visible=False))
 
     mesh_parts = mesh_arrays(arm)
     if mesh_parts:
@@ -429,18 +442,28 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
     else:
         _add_primitives(scene, arm, prefix, r, parts, base_colors)
 
-    dh_overlays = []
-    for i, row in enumerate(arm.dh, start=1):
-        seg_d = scene.add_line_segments(f"{frame_path(prefix, i - 1)}/dh_d", np.array([[[0, 0, 0], [0, 0, row.d]]], dtype=float),
-                                        D_COLOR, thickness=5.0, thickness_units="screen", visible=False)
-        seg_a = scene.add_line_segments(f"{frame_path(prefix, i)}/dh_a", np.array([[[-row.a, 0, 0], [0, 0, 0]]], dtype=float),
-                                        A_COLOR, thickness=5.0, thickness_units="screen", visible=False)
-        group = [seg_d, seg_a]
-        for name, text, position, anchor in dh_row_labels(arm, i):
-            group.append(scene.add_label(_under_frame(prefix, name), text, position=position, anchor=anchor, visible=False))
-        dh_overlays.append(group)
-    return RobotScene(arm, root, frames, axes, labels, parts, base_colors, z_lines, dh_overlays,
-                      uses_meshes=bool(mesh_parts))
+    return RobotScene(arm, root, frames, axes, labels, parts, base_colors, z_lines=[None] * N,
+                      dh_overlays=[[] for _ in range(N)], uses_meshes=bool(mesh_parts), scene=scene, prefix=prefix)
+
+
+def _add_z_line(scene, arm: robots.Robot, prefix: str, j: int):
+    """The long line along z_j (frame j = 0..N-1) of the tree at ``prefix``, hidden."""
+    L = reach(arm)
+    return scene.add_line_segments(f"{frame_path(prefix, j)}/zaxis", np.array([[[0.0, 0.0, -0.8 * L], [0.0, 0.0, 0.8 * L]]]),
+                                   AXIS_LINE_COLOR, thickness=3.0, thickness_units="screen", visible=False)
+
+
+def _add_dh_row(scene, arm: robots.Robot, prefix: str, i: int) -> list:
+    """DH row i's overlay (1..N): d_i along z_{i-1}, a_i along x_i and their labels, hidden."""
+    row = arm.dh[i - 1]
+    seg_d = scene.add_line_segments(f"{frame_path(prefix, i - 1)}/dh_d", np.array([[[0, 0, 0], [0, 0, row.d]]], dtype=float),
+                                    D_COLOR, thickness=5.0, thickness_units="screen", visible=False)
+    seg_a = scene.add_line_segments(f"{frame_path(prefix, i)}/dh_a", np.array([[[-row.a, 0, 0], [0, 0, 0]]], dtype=float),
+                                    A_COLOR, thickness=5.0, thickness_units="screen", visible=False)
+    group = [seg_d, seg_a]
+    for name, text, position, anchor in dh_row_labels(arm, i):
+        group.append(scene.add_label(_under_frame(prefix, name), text, position=position, anchor=anchor, visible=False))
+    return group
 
 
 _SUBSCRIPT = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")

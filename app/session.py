@@ -89,6 +89,7 @@ import math
 import threading
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
@@ -160,6 +161,12 @@ class Pose:
         readings = tuple(robots.singularities(arm, q)) if arm.singularities else ()
         return cls(arm, q, kin, readings, tuple(r.factor.kind for r in readings if r.near))
 
+    @classmethod
+    def home(cls, arm: robots.Robot) -> "Pose":
+        """The arm's home pose, one object for every tab that starts there (what its views compute
+        from it at connect - matrices, numbers, readouts - is then computed once for the class)."""
+        return _home_pose(arm)
+
     def cached(self, key: Any, compute: Callable[[], Any]) -> Any:
         """``compute()`` once per pose and key (e.g. a view's HTML of this pose, shared by followers)."""
         try:
@@ -178,6 +185,11 @@ class Pose:
         previous), computed once per pose and frame: only the frames a move changed are asked for."""
         return self.cached(("frame", i), lambda: local_frame_pose(
             self.cached("frames_list", self.kin.frames.tolist), i))  # floats, not numpy scalars: 3 us a frame
+
+
+@lru_cache(maxsize=32)
+def _home_pose(arm: robots.Robot) -> Pose:
+    return Pose.compute(arm, arm.home)
 
 
 class Session:
@@ -443,7 +455,7 @@ class Session:
                 o = self._overlays
                 self._robot_scene.set_overlays(frames=o.frames, labels=o.labels, meshes=o.meshes, dh_row=None)
                 self._overlays = Overlays(o.frames, o.labels, o.meshes, None)
-                self._pose = Pose.compute(arm, q)
+                self._pose = Pose.compute(arm, q) if q is remembered else Pose.home(arm)
                 self._followed = self._followed_slow = None
                 self._auto_highlight = ()
                 self._manual_highlight.clear()

@@ -501,3 +501,43 @@ def test_the_labels_a_tab_receives_never_overlap_on_its_screen():
 
                 _run(loop, c.wait_until(timeout=20, condition=apart))
             assert covered_as_built >= 4, "these cameras were meant to show labels that cover each other as built"
+
+
+def test_hidden_overlays_are_made_when_first_shown_and_each_tab_has_its_own():
+    """A new tab receives no node of the overlays it has not shown (the DH-parameter rows, the z-axis
+    lines of a singularity, the other DH convention's frames, the ellipsoids): they are made the first
+    time they are shown, in that tab only, and the browser receives them shown.  Two tabs that start
+    at home share one Pose (what their views compute from it is computed once)."""
+    from tests.support.scene_chain import received_labels
+
+    def nodes(cl, *parts):
+        return {m["name"] for m in cl.messages if "props" in m and m.get("name")
+                and any(p in m["name"] for p in parts)}
+
+    lazy = ("/dh_d", "/dh_a", "/zaxis", "/views/dh_convention/", "/views/ellipsoids/")
+    arm = robots.load("ur5")
+    with _running(robot="ur5") as (app, url):
+        with _clients(url, count=2) as (loop, (c1, c2)):
+            _wait(lambda: len(app.sessions) == 2 and all(s.ready for s in app.sessions.values()))
+            s1, s2 = (app.sessions[k] for k in sorted(app.sessions))  # client ids in connection order
+            first, other = c1, c2
+            assert s1.pose is s2.pose and np.allclose(s1.q, arm.home)
+            _run(loop, asyncio.sleep(0.5))
+            assert not nodes(first, *lazy) and not nodes(other, *lazy)
+
+            s1.set_overlays(dh_row=2)  # row 2 of the UR5: a₂ = −0.425 m along x₂, d₂ = 0
+            _run(loop, first.wait_until(timeout=20, condition=lambda cl: any(
+                label["text"] == "a₂ = −0.425 m · d₂ = 0" for label in received_labels(cl.messages).values())))
+            s1.set_pose([0.3, -1.0, 1.2, 0.4, 0.0, 0.2])  # q5 = 0: the wrist singularity, z₃ and z₅ drawn
+            _, axes = singular_highlight(arm, "wrist")
+            wanted = {frame_path("/robots/ur5", j) + "/zaxis" for j in axes}
+            _run(loop, first.wait_until(timeout=20, condition=lambda cl: wanted <= nodes(cl, "/zaxis")))
+            s1.views["dh_convention"].set_choice("both")
+            s1.views["ellipsoids"].show(velocity=True)
+            _run(loop, first.wait_until(timeout=20, condition=lambda cl: nodes(cl, "/views/dh_convention/frame0/frame6")
+                                        and nodes(cl, "/views/ellipsoids/frame0/velocity")))
+            shown = {m["name"]: m["visible"] for m in first.messages if m["type"] == "SetSceneNodeVisibilityMessage"}
+            assert all(shown.get(n) for n in wanted), wanted
+            assert shown.get("/views/ellipsoids/frame0/velocity") and shown.get("/views/dh_convention/frame0/frame6")
+            _run(loop, asyncio.sleep(0.5))
+            assert not nodes(other, *lazy)  # the other tab showed none of them

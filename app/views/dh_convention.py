@@ -8,7 +8,8 @@ Frame 0 and the tool frame are the same in both (the conversion keeps them), so 
 {0} and {n}.
 
 Scene nodes (under ``/views/dh_convention/``): ``frame0`` and, per frame i, ``frame<i>`` and
-``label<i>``; rebuilt on a robot switch.
+``label<i>``; made the first time the other convention is shown (most tabs never show it), removed
+on a robot switch.
 """
 
 from __future__ import annotations
@@ -96,9 +97,13 @@ class DhConventionView(View):
 
     def show_robot(self, session: Session) -> None:
         self.remove_scene_nodes()
-        arm = session.robot
         self._other = self.other
-        scene, path = session.scene, self.node_path
+        self.table.content = table_html(self._other)
+        self.apply()
+
+    def _add_frames(self) -> None:
+        """The other convention's frames and labels, hidden (:meth:`apply` shows them)."""
+        arm, scene, path = self.session.robot, self.session.scene, self.node_path
         self.scene_nodes["frame0"] = scene.add_frame(path("frame0"), show_axes=False, wxyz=quat_wxyz(world_rotation(arm)))
         r = reach(arm)
         mine = self._other.convention == "modified"
@@ -107,14 +112,14 @@ class DhConventionView(View):
                                                             axes_radius=0.005 * r, visible=False)
             self.scene_nodes[f"label{i}"] = scene.add_label(path(f"frame0/frame{i}/label"),
                                                             f"{{{i}}}′ {'Craig' if mine else 'Spong'}", visible=False)
-        self.table.content = table_html(self._other)
-        self.apply()
 
     def apply(self) -> None:
         s = self.session
         with s.lock:
             choice = self.choice.value
             show_other = choice != CHOICES[0]
+            if show_other and not self.scene_nodes:
+                self._add_frames()
             for key, node in self.scene_nodes.items():
                 if key != "frame0":
                     node.visible = show_other

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import html
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -42,11 +43,15 @@ def statics(arm: robots.Robot, q, F) -> np.ndarray:
     return robots.jacobian(arm, q)[:3].T @ np.asarray(F, float)
 
 
-def _unit_sphere():
+@lru_cache(maxsize=1)
+def _unit_sphere() -> tuple[np.ndarray, np.ndarray]:
+    """(642, 3) float32 vertices and (1280, 3) uint32 faces of a unit icosphere, made once, read-only."""
     import trimesh  # noqa: PLC0415 - already loaded by the robot meshes
 
     s = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
-    return np.asarray(s.vertices, np.float32), np.asarray(s.faces, np.uint32)
+    vertices, faces = np.array(s.vertices, np.float32), np.array(s.faces, np.uint32)
+    vertices.flags.writeable = faces.flags.writeable = False
+    return vertices, faces
 
 
 def _scales(arm: robots.Robot) -> tuple[float, float]:
@@ -85,7 +90,6 @@ class EllipsoidsView(View):
     def __init__(self, session: Session) -> None:
         super().__init__(session)
         gui, g = session.gui, session.guard
-        self._sphere = None
         self._syncing = False
         self.folder = session.control_folder("Velocity & force", order=ORDER["view"] + 2)
         with self.folder:
@@ -149,9 +153,14 @@ class EllipsoidsView(View):
                 s.value = float(v)
         finally:
             self._syncing = False
-        if self._sphere is None:
-            self._sphere = _unit_sphere()
-        V, Fc = self._sphere
+        self.redraw(session)
+
+    def _add_nodes(self) -> None:
+        """The ellipsoids, the force arrow, its gizmo and label, hidden: made the first time a box is
+        ticked (most tabs never tick one), removed on a robot switch."""
+        session = self.session
+        arm, planar = session.robot, "vz" not in session.robot.task_rows
+        V, Fc = _unit_sphere()
         scene, path = session.scene, self.node_path
         self.scene_nodes["frame0"] = scene.add_frame(path("frame0"), show_axes=False, wxyz=quat_wxyz(world_rotation(arm)))
         self.scene_nodes["velocity"] = scene.add_mesh_simple(path("frame0/velocity"), V, Fc, color=VELOCITY_COLOR,
@@ -166,20 +175,22 @@ class EllipsoidsView(View):
         tip.on_update(session.guard(self._on_drag))
         self.scene_nodes["force_tip"] = tip
         self.scene_nodes["force_label"] = scene.add_label(path("frame0/force_label"), "F", visible=False)
-        self.redraw(session)
 
     def redraw(self, session: Session) -> None:
         with session.lock:
-            if "velocity" not in self.scene_nodes:
+            if not hasattr(self, "kv"):  # show_robot has not run yet
                 return
             on_v, on_f, on_s = self.velocity_box.value, self.force_box.value, self.statics_box.value
             n = self.scene_nodes
             if not (on_v or on_f or on_s):  # nothing drawn: nothing to compute (the usual case, every tab)
                 with session.client.atomic():
-                    for key in ("velocity", "force", "force_arrow", "force_tip", "force_label"):
-                        n[key].visible = False
+                    for handle in n.values():
+                        if handle is not n.get("frame0"):
+                            handle.visible = False
                     self.text.content = "<div style='font-size:0.85em;color:#666'>Tick a box to draw it at the tool.</div>"
                 return
+            if "velocity" not in n:
+                self._add_nodes()
             pose = session.pose
             arm, q = pose.arm, pose.q.copy()
             e = pose.cached("ellipsoids", lambda: robots.ellipsoids(arm, q))  # once per pose for all followers
