@@ -58,13 +58,18 @@ def _presenter_run(module: str, followers: int = CLIENTS, *, batch: int = 10) ->
             t0, cpu0 = time.perf_counter(), _cpu_s(pid)
             clients = await wire_load.connect_many(stack, app.url, followers + 1, batch=batch)
             connect_s, connect_cpu_s = time.perf_counter() - t0, _cpu_s(pid) - cpu0
+            # ... and every tab's whole build (its views, their scene nodes, the labels sent again at
+            # the tab report), not just the joint sliders, which come early in the app's build
+            built_s = await wire_load.wait_built(clients, quiet_s=0.5) - t0
+            built_cpu_s = _cpu_s(pid) - cpu0
             await asyncio.sleep(3.0)  # the server trims its heap 2 s after the last tab came
             full = wire_load.rss_mb(pid)
             cpu0 = _cpu_s(pid)
             result = await wire_load.presenter_classroom(app.url, app.token, clients=clients, rate_hz=30.0,
                                                          updates=UPDATES, settle_s=60.0)
         return {"result": result, "connect_s": connect_s, "per_tab_mb": (full - idle) / (followers + 1),
-                "connect_cpu_per_tab_s": connect_cpu_s / (followers + 1), "run_cpu_s": _cpu_s(pid) - cpu0}
+                "connect_cpu_per_tab_s": connect_cpu_s / (followers + 1), "built_s": built_s,
+                "built_cpu_per_tab_s": built_cpu_s / (followers + 1), "run_cpu_s": _cpu_s(pid) - cpu0}
 
     with running_app(presenter=True, module=module, timeout=120.0) as app:
         return asyncio.run(scenario(app))
@@ -117,9 +122,10 @@ def run() -> list[dict]:
                  "ratio": round(a.delivered_fraction / b.delivered_fraction, 2) if b.delivered_fraction else None,
                  "note": f"the rest superseded in viser's outgoing buffer; every follower on the final value: "
                          f"{'yes' if not a.not_final else 'NO ' + str(len(a.not_final))}"})
-    rows.append({"name": f"connect {CLIENTS + 1} tabs (GUI + scene received)", "value": round(app["connect_s"], 2),
-                 "unit": "s", "baseline": round(bare["connect_s"], 2), "ratio": round(app["connect_s"] / bare["connect_s"], 2),
-                 "note": "10 connections at a time; baseline: bare viser"})
+    rows.append({"name": f"connect {CLIENTS + 1} tabs (GUI + scene received)", "value": round(app["built_s"], 2),
+                 "unit": "s", "baseline": round(bare["built_s"], 2), "ratio": round(app["built_s"] / bare["built_s"], 2),
+                 "note": f"10 connections at a time, until every tab's last build message; baseline: bare viser; "
+                         f"the joint sliders: {app['connect_s']:.2f} s (bare {bare['connect_s']:.2f} s)"})
     rows.append({"name": "server memory per connected tab", "value": round(app["per_tab_mb"], 2), "unit": "MB",
                  "baseline": round(bare["per_tab_mb"], 2),
                  "ratio": round(app["per_tab_mb"] / bare["per_tab_mb"], 1) if bare["per_tab_mb"] > 0 else None,
@@ -177,17 +183,19 @@ def _large_class_rows() -> list[dict]:
                          + ("met" if own.p(95) <= 1.5 * bare_tabs.p(95) else "NOT met") + ")"})
     bare_burst = _presenter_run("tests.support.bare_viser", CLIENTS - 1, batch=CLIENTS)
     burst = _presenter_run("app", CLIENTS - 1, batch=CLIENTS)
-    rows.append({"name": f"connect {CLIENTS} tabs at once (GUI + scene received)", "value": round(burst["connect_s"], 2),
-                 "unit": "s", "baseline": round(bare_burst["connect_s"], 2),
-                 "ratio": round(burst["connect_s"] / bare_burst["connect_s"], 2),
-                 "note": "every connection opened together; baseline: bare viser; goal ratio <= 3 ("
-                         + ("met" if burst["connect_s"] <= 3 * bare_burst["connect_s"] else "NOT met") + ")"})
-    rows.append({"name": "server CPU to connect one tab", "value": round(burst["connect_cpu_per_tab_s"] * 1e3, 1),
-                 "unit": "ms", "baseline": round(bare_burst["connect_cpu_per_tab_s"] * 1e3, 1),
-                 "ratio": round(burst["connect_cpu_per_tab_s"] / bare_burst["connect_cpu_per_tab_s"], 1)
-                 if bare_burst["connect_cpu_per_tab_s"] > 0 else None,
-                 "note": f"/proc CPU seconds of the server while {CLIENTS} tabs connected at once, per tab "
-                         "(one core connects 1000 / value tabs per second); baseline: bare viser"})
+    rows.append({"name": f"connect {CLIENTS} tabs at once (GUI + scene received)", "value": round(burst["built_s"], 2),
+                 "unit": "s", "baseline": round(bare_burst["built_s"], 2),
+                 "ratio": round(burst["built_s"] / bare_burst["built_s"], 2),
+                 "note": "every connection opened together, until every tab's last build message (0.5 s quiet); "
+                         "baseline: bare viser; goal ratio <= 3 ("
+                         + ("met" if burst["built_s"] <= 3 * bare_burst["built_s"] else "NOT met")
+                         + f"); the joint sliders: {burst['connect_s']:.2f} s (bare {bare_burst['connect_s']:.2f} s)"})
+    rows.append({"name": "server CPU to connect one tab", "value": round(burst["built_cpu_per_tab_s"] * 1e3, 1),
+                 "unit": "ms", "baseline": round(bare_burst["built_cpu_per_tab_s"] * 1e3, 1),
+                 "ratio": round(burst["built_cpu_per_tab_s"] / bare_burst["built_cpu_per_tab_s"], 1)
+                 if bare_burst["built_cpu_per_tab_s"] > 0 else None,
+                 "note": f"/proc CPU seconds of the server while {CLIENTS} tabs connected at once and were built, per "
+                         "tab (one core connects 1000 / value tabs per second); baseline: bare viser"})
     return rows
 
 

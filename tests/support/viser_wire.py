@@ -128,6 +128,8 @@ class WireClient:
     """uuid -> latest creation message of each GUI element (``Gui*Message`` with ``props``)."""
     bytes_received: int = 0
     """Total size of the frames received."""
+    last_frame_at: float = 0.0
+    """``time.perf_counter()`` when the last frame arrived (0.0: none yet)."""
     _new: asyncio.Condition = dataclasses.field(default_factory=asyncio.Condition)
     _reader: asyncio.Task | None = None
     _closed: BaseException | None = None
@@ -165,6 +167,7 @@ class WireClient:
                     continue
                 messages, _ = decode_frame(frame)
                 self.bytes_received += len(frame)
+                self.last_frame_at = time.perf_counter()
                 async with self._new:
                     for message in messages:
                         self._track(message)

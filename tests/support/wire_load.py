@@ -33,6 +33,7 @@ __all__ = [
     "ClassroomResult",
     "TimedClient",
     "connect_many",
+    "wait_built",
     "per_tab_classroom",
     "percentile",
     "presenter_classroom",
@@ -140,6 +141,20 @@ async def connect_many(stack: contextlib.AsyncExitStack, url: str, n: int, *, ba
             if any(m["props"].get("label") == TAB_FIELD for m in c.elements()):
                 await c.set_value(c.uuid_of(TAB_FIELD), report_tab)
     return clients
+
+
+async def wait_built(clients: list[WireClient], *, quiet_s: float = 0.5, timeout: float = 120.0) -> float:
+    """Wait until no client has received anything for ``quiet_s`` (each tab's whole build, GUI and
+    scene, has arrived); returns when the last frame of any of them arrived (``time.perf_counter``)."""
+    deadline = time.perf_counter() + timeout
+    while True:
+        now = time.perf_counter()
+        last = max(c.last_frame_at for c in clients)
+        if now - last >= quiet_s:
+            return last
+        if now > deadline:
+            raise TimeoutError(f"the tabs still received messages after {timeout} s")
+        await asyncio.sleep(min(quiet_s, max(0.01, quiet_s - (now - last))))
 
 
 @dataclasses.dataclass
