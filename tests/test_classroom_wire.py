@@ -89,10 +89,13 @@ def test_sixty_tabs_guessing_get_about_twenty_guesses_checked_and_the_terminal_w
                 assert checked + refused == CLASS
                 assert 20 <= checked <= 26, (checked, refused)  # 20 free in all, then a doubling delay
                 assert refused >= CLASS - 26
-                # the right token, typed at once, is refused without being checked
-                first = clients[0]
+                # the right token, typed at once, is refused without being checked (by a tab whose guess
+                # was checked: a tab refused already shows the same "Too many wrong" line, and a line
+                # set to the same text is not sent again)
+                i = next(i for i, (c, k) in enumerate(zip(clients, start)) if said(c, "Wrong presenter token", k))
+                first = clients[i]
                 before = len(first.messages)
-                await first.set_value(token_uuids[0], app.token)
+                await first.set_value(token_uuids[i], app.token)
                 await first.wait_for(lambda m: m.get("type") == "GuiUpdateMessage"
                                      and "Too many wrong" in str(m.get("updates", {}).get("content", "")),
                                      start=before, timeout=30)
@@ -102,14 +105,14 @@ def test_sixty_tabs_guessing_get_about_twenty_guesses_checked_and_the_terminal_w
                 deadline = time.monotonic() + 90
                 while not said(first, "You are the presenter", before):
                     assert time.monotonic() < deadline, status(first)
-                    await first.set_value(token_uuids[0], app.token + " ")  # a new value: a new try
+                    await first.set_value(token_uuids[i], app.token + " ")  # a new value: a new try
                     await asyncio.sleep(0.5)
-                    await first.set_value(token_uuids[0], app.token)
+                    await first.set_value(token_uuids[i], app.token)
                     await asyncio.sleep(0.5)
                 await until(lambda: first.gui[slider]["props"]["disabled"] is False, what="presenter's sliders on")
                 # the token does not stay in the presenter's page: the field is cleared and hidden
-                await until(lambda: first.gui[token_uuids[0]].get("value") == ""
-                            and not first.visible(token_uuids[0]), what="token field cleared and hidden")
+                await until(lambda: first.gui[token_uuids[i]].get("value") == ""
+                            and not first.visible(token_uuids[i]), what="token field cleared and hidden")
                 assert not any(app.token in t for t in html_texts(first))
 
         asyncio.run(scenario())
