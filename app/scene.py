@@ -316,7 +316,8 @@ class RobotScene:
         labels that reach it while it is still starting (its label manager is not mounted yet: every
         frame label was missing after a fast connect); the session calls this once the page reports
         that it has loaded (``Session.tab_shown``)."""
-        self.labels = [redrawn_label(scene, h) for h in self.labels]  # (the overlays made so far: later ones come after)
+        self.labels = [redrawn_label(scene, h) for h in self.labels]
+        # the DH overlays made so far (one made later reaches a page that has loaded)
         self.dh_overlays = [[redrawn_label(scene, h) if is_label(h) else h for h in group] for group in self.dh_overlays]
 
     def remove(self) -> None:
@@ -412,7 +413,7 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
     axes_radius = axes_length / 22.0
     r = arm.visual.link_radius if arm.visual.urdf is None else 0.03
     root = scene.add_frame(prefix, show_axes=False, wxyz=quat_wxyz(world_rotation(arm)))
-    frames, axes, labels, parts, z_lines = [], [], [], [], []
+    frames, axes, labels, parts = [], [], [], []
     base_colors: dict[int, tuple[int, int, int]] = {}
     N = len(arm.dh)
     for i in range(N + 1):

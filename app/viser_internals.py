@@ -44,8 +44,8 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["FastPath", "cache_prop_hints", "fast_pose_setters", "fast_prop_casts", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped",
-           "set_node_pose", "share_mesh_arrays"]
+__all__ = ["FastPath", "cache_prop_hints", "fast_pose_setters", "fast_prop_casts", "gui_uuid", "one_wake", "scene_nodes",
+           "self_test", "server_stopped", "set_node_pose", "share_mesh_arrays"]
 
 log = logging.getLogger("app")
 
