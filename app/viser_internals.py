@@ -1,6 +1,6 @@
 """THE ONE MODULE THAT USES viser's PRIVATE INTERNALS (viser 1.1.x).  Nothing else in app/ may.
 
-Three shortcuts, each with a fallback to viser's public API when this viser is laid out
+Shortcuts, each with a fallback to viser's public API when this viser is laid out
 differently, and a start-up self-test (:func:`self_test`, run by ``app.server.start``) that logs
 clearly whether the fast path is on:
 
@@ -23,6 +23,11 @@ clearly whether the fast path is on:
   builds four ``npt.NDArray[...]`` aliases to compare the hint with on each call (~10 % of the
   server's CPU to build a tab); this builds them once and returns a plain-class hint's value at once
   (``AssignablePropsBase._cast_value_recursive``, same answers: checked by the self-test).
+* :func:`fast_serialization` - viser prepares every field of every message it sends through
+  nine type tests (``_messages._prepare_for_serialization``, ~14 % of the server's CPU while a class
+  connects); this answers a str / None / bool / int / float field by one lookup of its type hint.
+* :func:`fast_gui_ids` - viser's GUI ids are ``str(uuid.uuid4())`` (a system call each); this counts
+  them after one random uuid4 prefix per process.
 * :func:`one_wake` - groups the messages queued for many tabs (the presenter's broadcaster
   drawing every follower) and wakes viser's event loop once for all of them, instead of once per
   tab (each wake is a ``call_soon_threadsafe``: a write to the loop's self-pipe, ~10 % of the
@@ -44,8 +49,8 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["FastPath", "cache_prop_hints", "fast_pose_setters", "fast_prop_casts", "gui_uuid", "one_wake", "scene_nodes",
-           "self_test", "server_stopped", "set_node_pose", "share_mesh_arrays"]
+__all__ = ["FastPath", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters", "fast_prop_casts", "fast_serialization",
+           "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped", "set_node_pose", "share_mesh_arrays"]
 
 log = logging.getLogger("app")
 
@@ -268,6 +273,106 @@ def fast_prop_casts() -> bool:
     return True
 
 
+_PLAIN_VALUE_TYPES = (str, type(None), bool, int, float)
+"""Python's own scalar types (exactly these, not numpy's subclasses): what most message fields hold."""
+
+
+def fast_serialization() -> bool:
+    """Install a faster ``viser.infra._messages._prepare_for_serialization``: a str, None, bool, int
+    or float field (exactly those types) is answered with one dict lookup of its type hint, as
+    viser's own branches would answer it; everything else goes to viser's function.  viser calls it
+    for every field of every message it sends (~330 per UR5 tab), through ``dataclasses.is_dataclass``
+    and eight other tests each time: ~14 % of the server's CPU while a class connects (py-spy).
+    Idempotent; returns True when installed and it gives viser's answers on a sample of fields,
+    False otherwise (viser's own is kept)."""
+    try:
+        from viser.infra import _messages as wire  # noqa: PLC0415
+    except ImportError:
+        return False
+    original = getattr(wire, "_prepare_for_serialization", None)
+    if getattr(original, "__name__", "") == "_fast_prepare_for_serialization":
+        return True
+    if original is None:
+        return False
+    import dataclasses  # noqa: PLC0415
+    import typing  # noqa: PLC0415
+
+    casts = {float: float, int: int, bool: bool}
+    kinds: dict = {}
+    """type hint -> float / int / bool (viser casts a plain value to it), None (viser keeps the value:
+    Any, str, Optional[...], Literal[...]), False (ask viser: a dataclass hint)."""
+
+    def kind_of(annotation):
+        try:
+            return kinds[annotation]
+        except KeyError:
+            pass
+        except TypeError:  # an unhashable hint
+            return False
+        kind = casts.get(annotation, False if dataclasses.is_dataclass(annotation) else None)
+        kinds[annotation] = kind
+        return kind
+
+    def _fast_prepare_for_serialization(value, annotation, binary_buffers=None):
+        if type(value) in _PLAIN_VALUE_TYPES:
+            kind = kind_of(annotation)
+            if kind is None:
+                return value
+            if kind is not False:
+                return kind(value)
+        return original(value, annotation, binary_buffers)
+
+    samples = [("a", str), (None, typing.Optional[str]), (1, float), (2.5, int), (True, float), (3, bool),
+               (1.5, typing.Any), ("x", typing.Any), (None, typing.Any), (7, typing.Literal[7, 8]),
+               (np.float32(2.5), float), (np.int64(3), typing.Any), ((1, 2.0, "b"), typing.Tuple[int, float, str]),
+               ({"a": 1, "b": [1.0, None]}, typing.Dict[str, typing.Any]), (np.arange(3.0), typing.Any),
+               ((1.0, 2.0), typing.Tuple[float, ...])]
+    wire._prepare_for_serialization = _fast_prepare_for_serialization  # viser's own recursion uses it too
+    try:
+        for value, hint in samples:
+            mine = _fast_prepare_for_serialization(value, hint, [])
+            wire._prepare_for_serialization = original
+            theirs = original(value, hint, [])
+            wire._prepare_for_serialization = _fast_prepare_for_serialization
+            if repr(mine) != repr(theirs) or type(mine) is not type(theirs):
+                log.debug("fast serialization: %r differs for %r", value, hint)
+                wire._prepare_for_serialization = original
+                return False
+    except Exception:  # noqa: BLE001 - a viser laid out differently: keep its own
+        log.debug("fast serialization: a sample failed", exc_info=True)
+        wire._prepare_for_serialization = original
+        return False
+    _fast_prepare_for_serialization.viser_original = original  # the tests compare the two
+    return True
+
+
+def fast_gui_ids() -> bool:
+    """Make viser's GUI element ids (``_gui_handles._make_uuid``: ``str(uuid.uuid4())``, a system call
+    for 16 random bytes each, ~130 per tab: 3 % of the server's CPU while a class connects) one
+    random uuid4 per process with a counter in its last 12 hex digits: the same shape, unique in the
+    process.  Idempotent; returns True when installed, False on a viser laid out differently."""
+    try:
+        from viser import _gui_api, _gui_handles  # noqa: PLC0415
+    except ImportError:
+        return False
+    current = getattr(_gui_handles, "_make_uuid", None)
+    if getattr(current, "__name__", "") == "_counted_uuid":
+        return True
+    if current is None or getattr(_gui_api, "_make_uuid", None) is not current:
+        return False
+    import itertools  # noqa: PLC0415
+    import uuid  # noqa: PLC0415
+
+    prefix = str(uuid.uuid4())[:24]  # "xxxxxxxx-xxxx-4xxx-yxxx-": version and variant digits kept
+    counter = itertools.count(1)
+
+    def _counted_uuid() -> str:
+        return f"{prefix}{next(counter):012x}"
+
+    _gui_handles._make_uuid = _gui_api._make_uuid = _counted_uuid
+    return True
+
+
 def _message_buffer(client):
     """The per-tab outgoing ``AsyncMessageBuffer`` of a viser ``ClientHandle`` (None if laid out differently)."""
     get = getattr(getattr(client, "_websock_connection", None), "get_message_buffer", None)
@@ -335,19 +440,21 @@ class FastPath:
     """The result of :func:`self_test`: which shortcuts work on this viser."""
 
     def __init__(self, poses: bool, meshes: bool, stop_check: bool, hints: bool = False, wakes: bool = False,
-                 nodes: bool = False, pose_setters: bool = False, casts: bool = False) -> None:
+                 nodes: bool = False, pose_setters: bool = False, casts: bool = False, serialization: bool = False,
+                 gui_ids: bool = False) -> None:
         self.poses, self.meshes, self.stop_check, self.hints, self.wakes = poses, meshes, stop_check, hints, wakes
         self.nodes, self.pose_setters, self.casts = nodes, pose_setters, casts
+        self.serialization, self.gui_ids = serialization, gui_ids
 
     @property
     def on(self) -> bool:
         return self.poses and self.meshes and self.stop_check and self.hints and self.wakes and self.nodes \
-            and self.pose_setters and self.casts
+            and self.pose_setters and self.casts and self.serialization and self.gui_ids
 
     def __repr__(self) -> str:
         return (f"FastPath(poses={self.poses}, meshes={self.meshes}, stop_check={self.stop_check}, "
                 f"hints={self.hints}, wakes={self.wakes}, nodes={self.nodes}, pose_setters={self.pose_setters}, "
-                f"casts={self.casts})")
+                f"casts={self.casts}, serialization={self.serialization}, gui_ids={self.gui_ids})")
 
 
 def self_test(server) -> FastPath:
@@ -357,6 +464,8 @@ def self_test(server) -> FastPath:
 
     poses = meshes = hints = nodes = pose_setters = False
     casts = fast_prop_casts()
+    serialization = fast_serialization()
+    gui_ids = fast_gui_ids()
     try:
         if cache_prop_hints():
             import typing  # noqa: PLC0415
@@ -388,10 +497,11 @@ def self_test(server) -> FastPath:
         log.debug("viser self-test failed", exc_info=True)
     stop_check = getattr(getattr(server, "_websock_server", None), "_server_thread", None) is not None
     wakes = _buffer_layout_ok()
-    result = FastPath(poses, meshes, stop_check, hints, wakes, nodes, pose_setters, casts)
+    result = FastPath(poses, meshes, stop_check, hints, wakes, nodes, pose_setters, casts, serialization, gui_ids)
     if result.on:
         log.info("viser %s: fast path on (node poses, shared meshes, stop check, type hints per class, one wake "
-                 "per broadcast, scene nodes by name, pose setters without np.allclose, property casts)",
+                 "per broadcast, scene nodes by name, pose setters without np.allclose, property casts, plain fields "
+                 "serialized at once, GUI ids without a system call)",
                  viser.__version__)
     else:
         off = [name for name, ok in (("node poses via _queue_scene_message", poses),
@@ -400,7 +510,9 @@ def self_test(server) -> FastPath:
                                      ("one event-loop wake per broadcast", wakes),
                                      ("scene nodes by name (the labels keep their first anchors)", nodes),
                                      ("pose setters without np.allclose", pose_setters),
-                                     ("property casts with the array hints built once", casts)) if not ok]
+                                     ("property casts with the array hints built once", casts),
+                                     ("plain message fields serialized at once", serialization),
+                                     ("GUI ids counted, not drawn from os.urandom", gui_ids)) if not ok]
         log.warning("viser %s: fast path OFF for %s - app/viser_internals.py falls back to the public API "
                     "(slower per update, more memory per tab)", viser.__version__, ", ".join(off))
     return result

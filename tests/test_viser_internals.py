@@ -195,3 +195,79 @@ def test_fast_prop_casts_give_viser_s_answers(server):
         assert segments.colors.dtype == np.uint8
     finally:
         frame.remove(), segments.remove(), slider.remove()
+
+
+def test_fast_serialization_gives_viser_s_bytes(server):
+    """Every message of a scene and a GUI like a tab's (frames, a mesh, labels, lines, sliders,
+    dropdowns, HTML, folders, tabs, and updates to them) serializes to the same bytes, and the same
+    binary buffers, through the faster ``_prepare_for_serialization`` as through viser's own."""
+    import msgspec  # noqa: PLC0415
+    import numpy as np  # noqa: PLC0415
+    from viser.infra import _messages as wire  # noqa: PLC0415
+
+    assert viser_internals.fast_serialization()
+    assert viser_internals.fast_serialization()  # idempotent
+    fast = wire._prepare_for_serialization
+    theirs = fast.viser_original
+    assert fast.__name__ == "_fast_prepare_for_serialization"
+    made = [
+        server.scene.add_frame("/ser/frame", axes_length=0.2, position=(0.1, 0.2, 0.3), wxyz=(0.0, 1.0, 0.0, 0.0)),
+        server.scene.add_mesh_simple("/ser/frame/mesh", np.random.default_rng(0).random((8, 3), dtype=np.float32),
+                                     np.arange(12, dtype=np.uint32).reshape(4, 3) % 8, color=(200, 10, 10)),
+        server.scene.add_label("/ser/frame/label", "z₁ (α = 90°)"),
+        server.scene.add_line_segments("/ser/lines", np.zeros((2, 2, 3)), (10, 20, 30), thickness=3.0),
+        server.gui.add_slider("q1 [deg]", min=-180.0, max=180.0, step=0.1, initial_value=-90.0),
+        server.gui.add_dropdown("Robot", ("ur5", "2r"), initial_value="2r"),
+        server.gui.add_html("<b>det J</b> = 0.00"),
+        server.gui.add_checkbox("Frames", True),
+        server.gui.add_text("Your name", ""),
+    ]
+    folder = server.gui.add_folder("Folder", expand_by_default=False)
+    tabs = server.gui.add_tab_group()
+    with tabs.add_tab("Lesson"):
+        made.append(server.gui.add_button("Check", color="green"))
+    made[0].visible = False
+    made[4].value = 12.5
+    made[6].content = "<b>det J</b> = 1.25"
+    buffer = server._websock_server._broadcast_buffer
+    with buffer.buffer_lock:
+        messages = list(buffer.message_from_id.values())
+    assert len(messages) >= 12
+    kinds = set()
+    try:
+        for message in messages:
+            mine_buffers, their_buffers = [], []
+            mine = msgspec.msgpack.encode(message.as_serializable_dict(mine_buffers))
+            wire._prepare_for_serialization = theirs
+            try:
+                expected = msgspec.msgpack.encode(message.as_serializable_dict(their_buffers))
+            finally:
+                wire._prepare_for_serialization = fast
+            assert mine == expected, type(message).__name__
+            assert [bytes(b) for b in mine_buffers] == [bytes(b) for b in their_buffers]
+            kinds.add(type(message).__name__)
+    finally:
+        for handle in reversed(made):
+            handle.remove()
+        folder.remove(), tabs.remove()
+    assert {"FrameMessage", "MeshMessage", "LabelMessage", "GuiSliderMessage", "GuiHtmlMessage"} <= kinds
+
+
+def test_gui_ids_are_unique_and_shaped_like_uuids(server):
+    """Counted GUI ids: a thousand in a row are distinct, each parses as a version-4 UUID, and a new
+    widget gets one."""
+    import uuid  # noqa: PLC0415
+
+    from viser import _gui_handles  # noqa: PLC0415
+
+    assert viser_internals.fast_gui_ids()
+    assert viser_internals.fast_gui_ids()  # idempotent
+    ids = [_gui_handles._make_uuid() for _ in range(1000)]
+    assert len(set(ids)) == len(ids)
+    assert all(uuid.UUID(i).version == 4 and str(uuid.UUID(i)) == i for i in ids)
+    slider = server.gui.add_slider("ids", min=0.0, max=1.0, step=0.1, initial_value=0.5)
+    try:
+        wire_id = viser_internals.gui_uuid(slider)
+        assert wire_id not in ids and wire_id[:24] == ids[0][:24]
+    finally:
+        slider.remove()
