@@ -34,7 +34,7 @@ import numpy as np
 import robots
 
 from .label_layout import LabelSpot
-from .viser_internals import scene_nodes, set_node_pose, share_mesh_arrays
+from .viser_internals import add_shared_meshes, scene_nodes, set_node_pose
 
 __all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "frame_keys", "frame_path", "is_label",
            "label_spots", "local_frame_pose", "quat_matrix", "quat_wxyz", "reach", "redrawn_label", "world_rotation"]
@@ -432,14 +432,12 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
 
     mesh_parts = mesh_arrays(arm)
     if mesh_parts:
-        shared = []
-        for frame_index, name, vertices, faces, color, wxyz, position in mesh_parts:
-            h = scene.add_mesh_simple(f"{frame_path(prefix, frame_index)}/mesh/{name}", vertices, faces, color=color,
-                                      wxyz=wxyz, position=position)
+        handles = add_shared_meshes(scene, [(f"{frame_path(prefix, frame_index)}/mesh/{name}", vertices, faces,
+                                             {"color": color, "wxyz": wxyz, "position": position})
+                                            for frame_index, name, vertices, faces, color, wxyz, position in mesh_parts])
+        for h, (frame_index, *_rest, color, _wxyz, _position) in zip(handles, mesh_parts):
             parts[frame_index].append(h)
             base_colors[id(h)] = color
-            shared.append((h, vertices, faces))
-        share_mesh_arrays(scene, shared)
     else:
         _add_primitives(scene, arm, prefix, r, parts, base_colors)
 

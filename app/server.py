@@ -3,7 +3,9 @@
 ``start()`` makes the viser server, checks viser's fast path (:mod:`app.viser_internals`) and
 attaches an :class:`App`.  For each new tab the App builds the session's layout, its robot, and
 every view of :data:`app.views.VIEWS` (then the optional ``build(session)`` modules of
-``EXTRA_VIEWS``); a view that fails shows its error in a notebook tab of its own.  Presenter mode
+``EXTRA_VIEWS``); a view that fails shows its error in a notebook tab of its own.  A view whose
+whole UI is one notebook tab (``View.lazy_tab``) is made when the page first shows that tab
+(``Session.defer_view``): the widgets of a notebook tab nobody opens are never made.  Presenter mode
 lives in :mod:`app.presenter`; throttled pose handlers are run by one refresher thread here.
 
 Presenter mode (``--presenter``): guesses of the token are rate limited per tab and overall
@@ -18,6 +20,7 @@ overview data (:class:`lessons.overview.ClassProgress`).
 
 from __future__ import annotations
 
+import functools
 import gc
 import importlib
 import importlib.util
@@ -35,7 +38,7 @@ import robots
 from robots.workers import WorkerPool
 
 from .presenter import Presenter
-from .session import LABEL_SETTLE_S, THROTTLE_S, Pose, Session
+from .session import LABEL_SETTLE_S, THROTTLE_S, UNREPORTED_TABS_S, Pose, Session
 from .viser_internals import one_wake, self_test, server_stopped
 from .views import VIEWS, load_view
 
@@ -86,6 +89,9 @@ class App:
     _due_wake: threading.Event = field(default_factory=threading.Event)
     _labels_due: dict = field(default_factory=dict)
     """Session -> deadline (``time.monotonic()``): tabs whose 3D labels wait to be laid out (``labels_due``)."""
+    _tabs_due: dict = field(default_factory=dict)
+    """Session -> deadline: a tab whose page has not said which notebook tab it shows by then gets every
+    waiting notebook tab made (``UNREPORTED_TABS_S``)."""
     _trim_timer: threading.Timer | None = None
     _gate: "PresenterGate | None" = None
     _class_progress: "ClassProgress | None" = None
@@ -187,6 +193,11 @@ class App:
             return
         t1 = time.perf_counter()
         for spec in VIEWS:
+            title = _lazy_tab(spec)
+            if title is not None:  # made when its tab is first shown (Session.defer_view)
+                with session.lock:
+                    session.defer_view(load_view(spec).name, title, functools.partial(_build_view, session, spec))
+                continue
             with one_wake([client]):
                 _build_view(session, spec)
         for name in EXTRA_VIEWS:
@@ -207,12 +218,17 @@ class App:
         self._trim_soon()
         if self.presenter_state is not None:
             self.presenter_state.wake()  # the presenter may have moved while this tab was being built
+        if session.views.waiting:
+            with self.lock:
+                self._tabs_due[session] = time.monotonic() + UNREPORTED_TABS_S
+            self._due_wake.set()
         log.info("tab %d ready in %.2f s (robot %.2f s, views %.2f s)", client.client_id,
                  time.perf_counter() - t0, t1 - t0, time.perf_counter() - t1)
 
     def _on_disconnect(self, client: "viser.ClientHandle") -> None:
         with self.lock:
             session = self.sessions.pop(client.client_id, None)
+            self._tabs_due.pop(session, None)  # a departed tab's views are not kept until its deadline
         if session is not None:
             if self.presenter_state is not None:
                 self.presenter_state.left(session)
@@ -272,7 +288,10 @@ class App:
                     settled = [s for s, deadline in self._labels_due.items() if s.closed or deadline <= now]
                     for s in settled:
                         del self._labels_due[s]
-                    deadlines = list(self._labels_due.values())
+                    unreported = [s for s, deadline in self._tabs_due.items() if s.closed or deadline <= now]
+                    for s in unreported:
+                        del self._tabs_due[s]
+                    deadlines = list(self._labels_due.values()) + list(self._tabs_due.values())
                 with one_wake([s.client for s in ready + settled if not s.closed]):  # one wake of viser's loop for all
                     for s in ready:
                         if not s.closed:
@@ -280,6 +299,9 @@ class App:
                     for s in settled:
                         if not s.closed:
                             s.layout_labels()
+                for s in unreported:
+                    if not s.closed and s.shown_tab is None:
+                        s.make_every_tab()
                 if not left and not deadlines:
                     break
                 wait = min([s.last_throttled + THROTTLE_S for s in left] + deadlines) - time.monotonic()
@@ -351,6 +373,15 @@ def _trim_heap() -> None:
         ctypes.CDLL("libc.so.6").malloc_trim(0)
     except (OSError, AttributeError):  # not glibc (macOS, musl): nothing to do
         pass
+
+
+def _lazy_tab(spec: str) -> str | None:
+    """The notebook tab that holds the whole UI of view ``spec`` when it is made on first show
+    (``View.lazy_tab``), else None (also when the module does not import: ``_build_view`` says why)."""
+    try:
+        return getattr(load_view(spec), "lazy_tab", None)
+    except Exception:  # noqa: BLE001
+        return None
 
 
 def _build_view(session: Session, spec: str) -> None:

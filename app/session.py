@@ -56,6 +56,9 @@ Background work (see :mod:`app.jobs`): ``run_in_background``, ``run_in_worker``,
     ``guard(fn)`` (wrap your viser callbacks: errors go to the status line, never the browser),
     ``report(exc, where)``.
 Other views: ``session.views[name]`` (a view's ``name`` class attribute) for its public methods.
+    A view whose whole UI is one notebook tab (``View.lazy_tab``) is made when that tab is first
+    shown; ``session.views[name]`` makes it at once if it is still waiting (``.get(name)`` does not:
+    :class:`Views`); ``make_tab(title)`` does the same by the tab's title.
 
 Adding a view
 -------------
@@ -84,6 +87,7 @@ Presenter mode: a follower tab is driven by :meth:`Session.follow` on the app's 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import threading
@@ -103,7 +107,7 @@ from .label_layout import ScreenCamera, place_labels
 from .page_scripts import hidden_field_css, report_pixel_ratio_html, report_tab_html
 from .scene import (RobotScene, build_robot_scene, frame_camera, frame_keys, label_spots, local_frame_pose, quat_matrix,
                     quat_wxyz)
-from .viser_internals import gui_uuid
+from .viser_internals import gui_uuid, one_wake
 
 if TYPE_CHECKING:  # pragma: no cover
     import viser
@@ -111,8 +115,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .server import App
     from .views import View
 
-__all__ = ["LABEL_SETTLE_S", "ORDER", "Overlays", "Pose", "Session", "THROTTLE_S", "limits",
-           "status_html"]
+__all__ = ["LABEL_SETTLE_S", "ORDER", "Overlays", "Pose", "Session", "THROTTLE_S", "UNREPORTED_TABS_S", "Views",
+           "limits", "status_html"]
 
 log = logging.getLogger("app")
 
@@ -126,6 +130,11 @@ LABEL_SETTLE_S = 0.3
 
 ORDER = {"robot": 0, "status": 1, "joints": 10, "singularity": 20, "view": 30, "simulation": 40, "other": 50}
 """Where things sit in the controls panel (top to bottom)."""
+
+UNREPORTED_TABS_S = 10.0
+"""A page's script reports the notebook tab it shows once the page has loaded; a tab whose client
+has said nothing this long after it was built (a script, a page whose scripts cannot run) gets every
+waiting notebook tab made (``App`` calls ``Session.make_every_tab``)."""
 
 FIRST_TAB = "Lesson"
 """The notebook's first tab (the Lesson view's): shown when a page opens; the page scripts find the
@@ -187,9 +196,66 @@ class Pose:
             self.cached("frames_list", self.kin.frames.tolist), i))  # floats, not numpy scalars: 3 us a frame
 
 
-@lru_cache(maxsize=32)
+_HOME_LOCK = threading.Lock()
+
+
 def _home_pose(arm: robots.Robot) -> Pose:
+    """One home Pose per robot, also when a class connects at once (``lru_cache`` alone may compute
+    it in two threads and hand out both)."""
+    with _HOME_LOCK:
+        return _home_pose_once(arm)
+
+
+@lru_cache(maxsize=32)
+def _home_pose_once(arm: robots.Robot) -> Pose:
     return Pose.compute(arm, arm.home)
+
+
+class Views(dict):
+    """``session.views``: view name -> :class:`~app.views.View`, the views made so far.
+
+    A view that waits for its notebook tab to be shown (``Session.defer_view``) is made by
+    ``views[name]``: code that needs it (a button of another view, a test) gets it, made at the
+    current robot and pose.  ``views.get(name)``, ``in``, ``len`` and iteration see only the views
+    made: ``get`` is for code that only tells a view something if it exists (a view not made yet
+    has nothing to update; it starts from the session's state when it is made).
+
+    >>> views = Views(None)
+    >>> views.wait("mine", "Mine", lambda: views.__setitem__("mine", "a view"))
+    >>> views.get("mine"), "mine" in views, views["mine"], views.get("mine")
+    (None, False, 'a view', 'a view')
+    """
+
+    def __init__(self, session: "Session | None") -> None:
+        super().__init__()
+        self._session = session
+        self._waiting: dict[str, tuple[str, Callable[[], None]]] = {}
+        """name -> (its notebook tab's title, the call that makes it)."""
+
+    def wait(self, name: str, title: str, make: Callable[[], None]) -> None:
+        """View ``name`` (in notebook tab ``title``) is made by ``make()`` when first needed."""
+        self._waiting[name] = (title, make)
+
+    @property
+    def waiting(self) -> dict[str, str]:
+        """name -> notebook tab title of each view not made yet."""
+        return {name: title for name, (title, _make) in self._waiting.items()}
+
+    def make_waiting(self, which: Callable[[str, str], bool]) -> None:
+        """Make each waiting view for which ``which(name, tab title)`` is true (under the session's
+        lock, its messages sent in one group)."""
+        session = self._session
+        with session.lock if session is not None else contextlib.nullcontext():
+            for name in [n for n, (title, _make) in self._waiting.items() if which(n, title)]:
+                entry = self._waiting.pop(name, None)
+                if entry is None or (session is not None and session.closed):
+                    continue
+                with one_wake([session.client]) if session is not None else contextlib.nullcontext():
+                    entry[1]()
+
+    def __missing__(self, name: str):
+        self.make_waiting(lambda n, _title: n == name)
+        return dict.__getitem__(self, name)  # KeyError: no such view (or making it failed)
 
 
 class Session:
@@ -200,7 +266,7 @@ class Session:
         self.client = client
         self.lock = threading.RLock()
         self.jobs = Jobs(app, status=self.status, closed=lambda: self.closed, status_now=lambda: self._status_plain)
-        self.views: dict[str, "View"] = {}
+        self.views = Views(self)
         self.closed = False
         self.ready = False
         """True once the tab is fully built (layout, robot and every view)."""
@@ -227,6 +293,8 @@ class Session:
         self._shared_handlers: dict[str, list[Callable]] = {}
         self._shown_tab: str | None = None
         self._pixel_ratio = 1.0
+        self._waiting_tabs: dict[str, Any] = {}
+        """title -> the notebook tab made for a view that waits to be made (``defer_view``)."""
 
     # ------------------------------------------------------------------ state
     @property
@@ -378,6 +446,7 @@ class Session:
                 return
             first = self._shown_tab is None
             self._shown_tab = title
+            self.make_tab(title)
             if first:
                 self._redraw_labels()
             self._notify("tab")
@@ -392,10 +461,32 @@ class Session:
         return self._shown_tab is None or self._shown_tab == title
 
     def notebook_tab(self, title: str, icon: Any = None):
-        """A new tab of the notebook (``with tab: session.gui.add_...``)."""
+        """A new tab of the notebook (``with tab: session.gui.add_...``); the tab already in the
+        notebook when a view waited for its tab to be shown (``defer_view``)."""
         if self.notebook is None:
             raise RuntimeError("session layout not built yet")
-        return self.notebook.add_tab(title, icon)
+        waiting = self._waiting_tabs.pop(title, None)
+        return waiting if waiting is not None else self.notebook.add_tab(title, icon)
+
+    def defer_view(self, name: str, title: str, make: Callable[[], None]) -> None:
+        """Put notebook tab ``title`` in the notebook now, empty, and call ``make()`` (which makes
+        view ``name`` and puts it in ``views``; its ``notebook_tab(title)`` gets this tab) the first
+        time the page shows the tab, or when something looks the view up (:class:`Views`)."""
+        if self.notebook is None:
+            raise RuntimeError("session layout not built yet")
+        self._waiting_tabs[title] = self.notebook.add_tab(title)
+        self.views.wait(name, title, make)
+        if self._shown_tab == title:  # the page already shows it (it reported while the tab was being built)
+            self.make_tab(title)
+
+    def make_tab(self, title: str) -> None:
+        """Make the views waiting for notebook tab ``title`` now (no-op when none waits)."""
+        self.views.make_waiting(lambda _name, tab: tab == title)
+
+    def make_every_tab(self) -> None:
+        """Make every view still waiting for its notebook tab (a client that never says which tab
+        it shows: see ``UNREPORTED_TABS_S``)."""
+        self.views.make_waiting(lambda _name, _tab: True)
 
     add_tab = notebook_tab
 

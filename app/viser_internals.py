@@ -7,9 +7,9 @@ clearly whether the fast path is on:
 * :func:`set_node_pose` - a scene node's pose without viser's per-setter cast and ``np.allclose``
   (~30 us each, the bulk of a follower's update): writes ``handle._impl.wxyz/position`` and queues
   ``SetOrientationMessage`` / ``SetPositionMessage`` through ``_impl.api._queue_scene_message``.
-* :func:`share_mesh_arrays` - lets a tab's meshes use the arrays cached once for every tab
-  (viser copies them per tab: ~1.9 MB each for the UR5) by swapping ``_impl.props`` arrays and
-  those of the still-queued ``MeshMessage``.
+* :func:`add_shared_meshes` - a tab's meshes use the arrays made once for every tab (viser copies
+  them twice per node: ~1.9 MB per UR5 tab): each is made with a one-triangle stand-in, then its
+  ``_impl.props`` and its still-queued ``MeshMessage`` get the shared arrays.
 * :func:`gui_uuid` - the wire id of a GUI element (``handle._impl.uuid``), which the browser puts
   in ``<label for=...>``: the classroom view masks the presenter token's field by it.
 * :func:`cache_prop_hints` - viser evaluates the type hints of a handle's props class once per
@@ -49,8 +49,8 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["FastPath", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters", "fast_prop_casts", "fast_serialization",
-           "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped", "set_node_pose", "share_mesh_arrays"]
+__all__ = ["FastPath", "add_shared_meshes", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters", "fast_prop_casts",
+           "fast_serialization", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped", "set_node_pose"]
 
 log = logging.getLogger("app")
 
@@ -85,36 +85,47 @@ def set_node_pose(handle, wxyz: tuple[float, ...], position: tuple[float, ...]) 
     return True
 
 
-def share_mesh_arrays(scene, meshes) -> int:
-    """Point one tab's mesh handles (and their queued creation messages) at the shared read-only
-    arrays; ``meshes``: (handle, vertices, faces) triples.  Returns how many arrays it swapped (0 on
-    a viser laid out differently: the copies just stay)."""
-    swapped = 0
-    try:
-        by_name = {}
-        for h, vertices, faces in meshes:
-            props = h._impl.props
-            swapped += _swap_array(props, "vertices", vertices) + _swap_array(props, "faces", faces)
-            by_name[h._impl.name] = (vertices, faces)
-        buffer = scene._websock_interface.get_message_buffer()
-        with buffer.buffer_lock:
-            queued = list(buffer.message_from_id.values())
-        for m in queued:
-            arrays = by_name.get(getattr(m, "name", None))
-            if arrays is not None and type(m).__name__ == "MeshMessage":
-                swapped += _swap_array(m.props, "vertices", arrays[0]) + _swap_array(m.props, "faces", arrays[1])
-    except (AttributeError, TypeError):
-        log.debug("mesh arrays not shared", exc_info=True)
-    return swapped
+def add_shared_meshes(scene, meshes) -> list:
+    """Add meshes whose arrays are made once for every tab: ``meshes`` are (name, vertices, faces,
+    keyword arguments of ``scene.add_mesh_simple``) tuples, the arrays float32 (V, 3) and uint32
+    (F, 3), read-only.  Returns the handles, in order.
+
+    viser copies a mesh's arrays twice for each node it makes (~1.9 MB per UR5 tab, and a compare to
+    share them again afterwards).  Here each node is made with a one-triangle stand-in inside one
+    message group, then the handle and its still-queued creation message are pointed at the shared
+    arrays (``_impl.props`` and the ``MeshMessage`` in the tab's message buffer).  A mesh whose
+    message is not found (a viser laid out differently) gets its arrays through viser's setters."""
+    interface = getattr(scene, "_websock_interface", None)
+    get_buffer = getattr(interface, "get_message_buffer", None)
+    if get_buffer is None or not hasattr(interface, "atomic"):
+        return [scene.add_mesh_simple(name, vertices, faces, **kwargs) for name, vertices, faces, kwargs in meshes]
+    stand_in_vertices = np.eye(3, dtype=np.float32)
+    stand_in_faces = np.array([[0, 1, 2]], dtype=np.uint32)
+    with interface.atomic():  # nothing is sent before the arrays are swapped in
+        handles = [scene.add_mesh_simple(name, stand_in_vertices, stand_in_faces, **kwargs)
+                   for name, _vertices, _faces, kwargs in meshes]
+        queued = {}
+        try:
+            buffer = get_buffer()
+            with buffer.buffer_lock:
+                queued = {m.name: m for m in buffer.message_from_id.values() if type(m).__name__ == "MeshMessage"}
+        except (AttributeError, TypeError):
+            log.debug("mesh messages not found", exc_info=True)
+        for h, (_name, vertices, faces, _kwargs) in zip(handles, meshes):
+            impl = getattr(h, "_impl", None)
+            message = queued.get(getattr(impl, "name", None))
+            if message is not None and _shares(message.props) and _shares(getattr(impl, "props", None)):
+                for props in (message.props, impl.props):
+                    object.__setattr__(props, "vertices", vertices)
+                    object.__setattr__(props, "faces", faces)
+            else:
+                h.vertices, h.faces = vertices, faces
+    return handles
 
 
-def _swap_array(props, name: str, shared: np.ndarray) -> int:
-    current = getattr(props, name, None)
-    if current is shared or not isinstance(current, np.ndarray) or current.shape != shared.shape \
-            or current.dtype != shared.dtype or not np.array_equal(current, shared):
-        return 0
-    object.__setattr__(props, name, shared)
-    return 1
+def _shares(props) -> bool:
+    """``props`` holds mesh arrays that can be pointed elsewhere."""
+    return isinstance(getattr(props, "vertices", None), np.ndarray) and isinstance(getattr(props, "faces", None), np.ndarray)
 
 
 def gui_uuid(handle) -> str | None:
@@ -487,11 +498,14 @@ def self_test(server) -> FastPath:
         v[1, 0] = v[2, 1] = 1.0
         f = np.array([[0, 1, 2]], dtype=np.uint32)
         v.flags.writeable = f.flags.writeable = False
-        mesh = server.scene.add_mesh_simple("/_app_self_test_mesh", v, f, visible=False)
-        try:
-            meshes = mesh._impl.props.vertices is v or share_mesh_arrays(server.scene, [(mesh, v, f)]) > 0
-        except AttributeError:
-            meshes = False
+        buffer = server.scene._websock_interface.get_message_buffer()
+        with server.atomic():
+            mesh, = add_shared_meshes(server.scene, [("/_app_self_test_mesh", v, f, {"visible": False})])
+            with buffer.buffer_lock:
+                sent = [m for m in buffer.message_from_id.values() if getattr(m, "name", None) == "/_app_self_test_mesh"
+                        and type(m).__name__ == "MeshMessage"]
+        meshes = mesh._impl.props.vertices is v and mesh._impl.props.faces is f and len(sent) == 1 \
+            and sent[0].props.vertices is v and sent[0].props.faces is f
         mesh.remove()
     except Exception:  # noqa: BLE001 - a self-test must never stop the app
         log.debug("viser self-test failed", exc_info=True)

@@ -234,6 +234,7 @@ def test_ctrl_c_with_a_class_connected_stops_cleanly():
             clients.append((cm, await cm.__aenter__()))
         await asyncio.gather(*(wire_load.wait_sliders(c, 6, timeout=60.0) for _, c in clients))
         first = clients[0][1]
+        await wire_load.show_tab(first, "Matrices")
         await first.wait_until(lambda cl: "Derive det J (symbolic)" in cl.labels("GuiButtonMessage"), timeout=60.0)
         await first.click(first.uuid_of("Derive det J (symbolic)", "GuiButtonMessage"))
         await asyncio.sleep(0.5)

@@ -271,3 +271,56 @@ def test_gui_ids_are_unique_and_shaped_like_uuids(server):
         assert wire_id not in ids and wire_id[:24] == ids[0][:24]
     finally:
         slider.remove()
+
+
+def test_shared_meshes_arrive_whole_and_every_tab_points_at_the_one_copy(server, monkeypatch):
+    """Two tabs get a mesh through ``add_shared_meshes``: each browser receives the real vertices
+    and faces (not the one-triangle stand-in the node is made with), and both tabs' handles hold the
+    very arrays made once."""
+    import asyncio  # noqa: PLC0415
+    import contextlib  # noqa: PLC0415
+    import functools  # noqa: PLC0415
+    import threading  # noqa: PLC0415
+
+    import numpy as np  # noqa: PLC0415
+
+    from tests.support import viser_wire  # noqa: PLC0415
+
+    monkeypatch.setattr(viser_wire, "decode_frame", functools.partial(viser_wire.decode_frame, resolve_buffers=True))
+    rng = np.random.default_rng(7)
+    vertices = rng.random((40, 3), dtype=np.float32)
+    faces = rng.integers(0, 40, size=(25, 3)).astype(np.uint32)
+    vertices.flags.writeable = faces.flags.writeable = False
+    handles = []
+    server.on_client_connect(lambda c: handles.extend(viser_internals.add_shared_meshes(
+        c.scene, [("/shared/part", vertices, faces, {"color": (10, 200, 10), "position": (0.0, 0.0, 0.5)})])))
+    loop = asyncio.new_event_loop()
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
+    stack = contextlib.AsyncExitStack()
+    url = f"http://127.0.0.1:{server.get_port()}"
+
+    def mesh_of(client):
+        found = [m for m in client.messages if m.get("type") == "MeshMessage" and m.get("name") == "/shared/part"]
+        return found[-1] if found else None
+
+    async def open_two():
+        clients = [await stack.enter_async_context(viser_wire.WireClient.connect(url)) for _ in range(2)]
+        for c in clients:
+            await c.wait_until(lambda cl: mesh_of(cl) is not None, timeout=30)
+        return clients
+
+    try:
+        wire = asyncio.run_coroutine_threadsafe(open_two(), loop).result(60)
+        for c in wire:
+            props = mesh_of(c)["props"]
+            assert np.array_equal(np.asarray(props["vertices"]).reshape(-1, 3), vertices)
+            assert np.array_equal(np.asarray(props["faces"]).reshape(-1, 3), faces)
+            assert not any(m.get("name") == "/shared/part" and m.get("type") != "MeshMessage"
+                           and "vertices" in m.get("updates", {}) for m in c.messages)  # no second send
+        assert len(handles) == 2
+        for h in handles:
+            assert h._impl.props.vertices is vertices and h._impl.props.faces is faces
+    finally:
+        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
+        loop.call_soon_threadsafe(loop.stop)

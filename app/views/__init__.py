@@ -30,13 +30,16 @@ view (``name``)        what it shows                                            
 =====================  ==========================================================  ===========
 
 The app builds :data:`VIEWS` in this order for every tab (``app.server``); a view that fails to
-build shows its error in a notebook tab of its own and the rest of the tab works.  How to write
+build shows its error in a notebook tab of its own and the rest of the tab works.  The Derivation,
+Matrices, Drives and Trajectory views set ``View.lazy_tab``: their tab is in the notebook from the
+start, and the view is made when the page first shows it.  How to write
 one: see ``app/session.py`` ("Adding a view").
 """
 
 from __future__ import annotations
 
 import importlib
+from functools import lru_cache
 from typing import TYPE_CHECKING, Callable
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -70,6 +73,10 @@ class View:
     """
 
     name = "view"
+    lazy_tab: str | None = None
+    """The title of the notebook tab that holds this view's whole UI, if it does: the app then makes
+    the view when the page first shows that tab, or when ``session.views[name]`` asks for it
+    (``app.session.Views``).  Its ``__init__`` runs then, at the robot and pose of that moment."""
 
     def __init__(self, session: "Session") -> None:
         self.session = session
@@ -125,7 +132,8 @@ class View:
         self.remove_scene_nodes()
 
 
+@lru_cache(maxsize=None)
 def load_view(spec: str):
-    """The class named by ``"module:Class"``."""
+    """The class named by ``"module:Class"`` (imported once)."""
     module_name, _, cls_name = spec.partition(":")
     return getattr(importlib.import_module(module_name), cls_name)

@@ -90,6 +90,7 @@ class DerivationView(View):
     """The Derivation tab (all changes under ``session.lock``)."""
 
     name = "derivation"
+    lazy_tab = TAB
 
     def __init__(self, session: Session) -> None:
         super().__init__(session)

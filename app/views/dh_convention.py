@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import html
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -25,7 +26,7 @@ from ..scene import quat_wxyz, reach, world_rotation
 from ..session import ORDER, Session
 from . import View
 
-__all__ = ["CHOICES", "DhConventionView", "table_html"]
+__all__ = ["CHOICES", "DhConventionView", "other_convention", "table_html"]
 
 CHOICES = ("standard (Spong)", "modified (Craig)", "both")
 
@@ -61,6 +62,18 @@ def table_html(arm: robots.Robot) -> str:
             + "</table></div>")
 
 
+
+@lru_cache(maxsize=32)
+def other_convention(arm: robots.Robot) -> tuple[robots.Robot, str]:
+    """(``arm`` in the other DH convention, the HTML of its table), made once per robot: every tab
+    of a class shows the same robots (``robots.load`` returns one object per name).
+
+    >>> other_convention(robots.load("planar2r"))[0].convention
+    'modified'
+    """
+    other = robots.to_standard(arm) if arm.convention == "modified" else robots.to_modified(arm)
+    return other, table_html(other)
+
 class DhConventionView(View):
     name = "dh_convention"
 
@@ -83,8 +96,7 @@ class DhConventionView(View):
     @property
     def other(self) -> robots.Robot:
         """The shown robot in the other convention."""
-        arm = self.session.robot
-        return robots.to_standard(arm) if arm.convention == "modified" else robots.to_modified(arm)
+        return other_convention(self.session.robot)[0]
 
     def set_choice(self, choice: str) -> None:
         if choice not in CHOICES:
@@ -97,8 +109,7 @@ class DhConventionView(View):
 
     def show_robot(self, session: Session) -> None:
         self.remove_scene_nodes()
-        self._other = self.other
-        self.table.content = table_html(self._other)
+        self._other, self.table.content = other_convention(session.robot)
         self.apply()
 
     def _add_frames(self) -> None:

@@ -116,6 +116,7 @@ def build_drawing(scene, drive, prefix: str, position) -> DriveDrawing:
 
 class DrivesView(View):
     name = "drives"
+    lazy_tab = "Drives"
 
     def __init__(self, session: Session) -> None:
         super().__init__(session)

@@ -55,6 +55,7 @@ def numeric_texts(pose: Pose, row: int) -> dict[str, str]:
 
 class MatricesView(View):
     name = "matrices"
+    lazy_tab = TAB
 
     def __init__(self, session: Session) -> None:
         super().__init__(session)

@@ -130,7 +130,7 @@ class SimulationView(View):
                                   timeout_s=DERIVE_TIMEOUT_S + 15.0, waits=True)
 
     def _start(self, model: simulate.Model, source: str) -> None:
-        drives = self.session.views.get("drives")
+        drives = self.session.views["drives"] if source in DRIVE_OF_SOURCE else self.session.views.get("drives")
         if source == ROBOT:
             q0 = self.session.q
         else:

@@ -97,6 +97,7 @@ def plot_svg(t: np.ndarray, ys: np.ndarray, *, title: str, unit: str, labels, wi
 
 class TrajectoryView(View):
     name = "trajectory"
+    lazy_tab = "Trajectory"
 
     def __init__(self, session: Session) -> None:
         super().__init__(session)

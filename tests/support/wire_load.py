@@ -143,6 +143,13 @@ async def connect_many(stack: contextlib.AsyncExitStack, url: str, n: int, *, ba
     return clients
 
 
+async def show_tab(client: WireClient, title: str, *, timeout: float = 60.0) -> None:
+    """Report notebook tab ``title`` as shown, as a page's script does when a person opens it: the
+    app makes the widgets of a tab like Matrices then (``View.lazy_tab``)."""
+    await client.wait_until(lambda cl: TAB_FIELD in cl.labels(), timeout=timeout)
+    await client.set_value(client.uuid_of(TAB_FIELD), title)
+
+
 async def wait_built(clients: list[WireClient], *, quiet_s: float = 0.5, timeout: float = 120.0) -> float:
     """Wait until no client has received anything for ``quiet_s`` (each tab's whole build, GUI and
     scene, has arrived); returns when the last frame of any of them arrived (``time.perf_counter``)."""
@@ -298,11 +305,11 @@ async def presenter_classroom(url: str, token: str, *, followers: int = 60, rate
 
 async def per_tab_classroom(url: str, *, tabs: int = 60, rate_hz: float = 10.0, updates: int = 30,
                             joint: str = "q1 ", node: str = "/robots/ur5/frame0/frame1", settle_s: float = 20.0,
-                            heavy_button: str | tuple[str, ...] | None = None,
+                            heavy_button: str | tuple[str, ...] | None = None, heavy_tab: str = "Matrices",
                             clients: list[TimedClient] | None = None) -> ClassroomResult:
     """Every tab moves its own ``joint`` (q1) at ``rate_hz``.  With ``heavy_button`` (a button label,
-    e.g. ``"Derive det J (symbolic)"``, or several) tab k presses label k first and then moves its
-    arm like the rest.
+    e.g. ``"Derive det J (symbolic)"``, or several) tab k opens notebook tab ``heavy_tab``, presses
+    label k there and then moves its arm like the rest.
 
     viser does not echo a tab's own slider change back to it, so a move counts as delivered when
     the server sends that tab the new pose of ``node`` (DH frame 1): its x axis is
@@ -315,6 +322,8 @@ async def per_tab_classroom(url: str, *, tabs: int = 60, rate_hz: float = 10.0, 
             c.watch_q1[node] = []
         labels = (heavy_button,) if isinstance(heavy_button, str) else tuple(heavy_button or ())
         for c, label in zip(clients, labels):
+            await show_tab(c, heavy_tab)  # as a person opens the tab before pressing its button
+            await c.wait_until(lambda cl, label=label: label in cl.labels("GuiButtonMessage"), timeout=60.0)
             await c.click(c.uuid_of(label, "GuiButtonMessage"))
         per_tab = await asyncio.gather(*(_own_arm(c, joint, node, rate_hz, updates, settle_s, offset=i)
                                          for i, c in enumerate(clients)))
