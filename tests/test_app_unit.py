@@ -541,3 +541,54 @@ def test_hidden_overlays_are_made_when_first_shown_and_each_tab_has_its_own():
             assert shown.get("/views/ellipsoids/frame0/velocity") and shown.get("/views/dh_convention/frame0/frame6")
             _run(loop, asyncio.sleep(0.5))
             assert not nodes(other, *lazy)  # the other tab showed none of them
+
+
+def test_notebook_tabs_are_made_when_first_shown_in_that_tab_only(monkeypatch):
+    """A new tab has the Matrices, Derivation, Drives and Trajectory tabs in its notebook, empty:
+    their widgets arrive when the page reports that tab shown, in that browser tab only; code that
+    asks for a view makes it at once; a client that never says which tab it shows gets them all
+    after ``UNREPORTED_TABS_S``."""
+    from tests.support.wire_load import TAB_FIELD
+
+    monkeypatch.setattr(app_server, "UNREPORTED_TABS_S", 2.0)
+    lazy = {"Matrices": "Derive det J (symbolic)", "Derivation": "Derive", "Drives": "Derive from this input",
+            "Trajectory": "Run"}
+
+    def buttons(cl):
+        return set(cl.labels("GuiButtonMessage", hidden=True))
+
+    def tab_titles(cl):  # the notebook is a docked panel with tabs
+        return {t for m in cl.elements("GuiPanelMessage", hidden=True) for t in m["props"].get("_tab_labels", ())}
+
+    with _running(robot="ur5") as (app, url):
+        with _clients(url, count=3) as (loop, (reporting, other, silent)):
+            _wait(lambda: len(app.sessions) == 3 and all(s.ready for s in app.sessions.values()))
+            s_reporting, s_other, s_silent = (app.sessions[k] for k in sorted(app.sessions))
+            for c in (reporting, other):
+                _run(loop, c.set_value(c.uuid_of(TAB_FIELD), "Lesson"))  # as each page does once loaded
+            _run(loop, asyncio.sleep(0.5))
+            for c in (reporting, other, silent):
+                assert set(lazy) <= tab_titles(c), tab_titles(c)  # the tabs are there, in the strip
+                assert not set(lazy.values()) & buttons(c), buttons(c)  # ...and empty
+            assert set(s_reporting.views.waiting) == {"matrices", "derivation", "drives", "trajectory"}
+
+            _run(loop, reporting.set_value(reporting.uuid_of(TAB_FIELD), "Matrices"))
+            _run(loop, reporting.wait_until(timeout=20, condition=lambda cl: lazy["Matrices"] in buttons(cl)))
+            assert "matrices" in s_reporting.views and "matrices" not in s_other.views
+            # the DH table and the numbers at the pose are filled in, not placeholders
+            matrices = s_reporting.views["matrices"]
+            _wait(lambda: "<math" in matrices.dh_table.content and "<math" in matrices.numeric_T.content)
+
+            # another view asks for one: it is made then (at the current robot and pose)
+            assert "derivation" not in s_other.views
+            s_other.set_robot("planar2r")
+            derivation = s_other.views["derivation"]
+            assert derivation is s_other.views["derivation"] and s_other.views.get("trajectory") is None
+            _run(loop, other.wait_until(timeout=20, condition=lambda cl: lazy["Derivation"] in buttons(cl)))
+            assert not {lazy["Matrices"], lazy["Trajectory"]} & buttons(other)
+
+            # the client that never reported gets every tab after the deadline; the others do not
+            _run(loop, silent.wait_until(timeout=30, condition=lambda cl: set(lazy.values()) <= buttons(cl)))
+            assert not s_silent.views.waiting
+            _run(loop, asyncio.sleep(0.5))
+            assert lazy["Trajectory"] not in buttons(reporting) and lazy["Trajectory"] not in buttons(other)
