@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import importlib
 import logging
 from functools import lru_cache
 
@@ -175,6 +176,20 @@ def cache_prop_hints() -> bool:
     return True
 
 
+def _viser_function(module_name: str, name: str, ours: str):
+    """``(module, function)``: viser's module-level function ``name`` for an installer to replace;
+    True when the one there is already ours (named ``ours``); None when this viser has no such
+    module or function (the installer then changes nothing)."""
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError:
+        return None
+    current = getattr(module, name, None)
+    if getattr(current, "__name__", "") == ours:
+        return True
+    return None if current is None else (module, current)
+
+
 RTOL, ATOL = 1e-5, 1e-8
 """``np.allclose``'s default tolerances: |new - old| <= ATOL + RTOL |old| counts as unchanged."""
 
@@ -194,15 +209,12 @@ def fast_pose_setters() -> bool:
     there).  viser sets both once per node it makes, so this is a fifth of the server's CPU to build a
     tab (py-spy: ``_set_pose_vector`` 18 % of 60 tabs connecting at once, 13 % in ``allclose``).
     Idempotent; returns True when installed, False on a viser laid out differently (nothing changed)."""
-    try:
-        from viser import _scene_api, _scene_handles  # noqa: PLC0415
-    except ImportError:
-        return False
-    current = getattr(_scene_handles, "_set_pose_vector", None)
-    cast_vector = getattr(_scene_api, "cast_vector", None)
-    if getattr(current, "__name__", "") == "_fast_set_pose_vector":
-        return True
-    if current is None or cast_vector is None:
+    found = _viser_function("viser._scene_handles", "_set_pose_vector", "_fast_set_pose_vector")
+    if found is None or found is True:
+        return found is True
+    _scene_handles, current = found
+    cast_vector = getattr(importlib.import_module("viser._scene_api"), "cast_vector", None)
+    if cast_vector is None:
         return False
     import inspect  # noqa: PLC0415
 
@@ -296,15 +308,10 @@ def fast_serialization() -> bool:
     and eight other tests each time: ~14 % of the server's CPU while a class connects (py-spy).
     Idempotent; returns True when installed and it gives viser's answers on a sample of fields,
     False otherwise (viser's own is kept)."""
-    try:
-        from viser.infra import _messages as wire  # noqa: PLC0415
-    except ImportError:
-        return False
-    original = getattr(wire, "_prepare_for_serialization", None)
-    if getattr(original, "__name__", "") == "_fast_prepare_for_serialization":
-        return True
-    if original is None:
-        return False
+    found = _viser_function("viser.infra._messages", "_prepare_for_serialization", "_fast_prepare_for_serialization")
+    if found is None or found is True:
+        return found is True
+    wire, original = found
     import dataclasses  # noqa: PLC0415
     import typing  # noqa: PLC0415
 
@@ -362,14 +369,12 @@ def fast_gui_ids() -> bool:
     for 16 random bytes each, ~130 per tab: 3 % of the server's CPU while a class connects) one
     random uuid4 per process with a counter in its last 12 hex digits: the same shape, unique in the
     process.  Idempotent; returns True when installed, False on a viser laid out differently."""
-    try:
-        from viser import _gui_api, _gui_handles  # noqa: PLC0415
-    except ImportError:
-        return False
-    current = getattr(_gui_handles, "_make_uuid", None)
-    if getattr(current, "__name__", "") == "_counted_uuid":
-        return True
-    if current is None or getattr(_gui_api, "_make_uuid", None) is not current:
+    found = _viser_function("viser._gui_handles", "_make_uuid", "_counted_uuid")
+    if found is None or found is True:
+        return found is True
+    _gui_handles, current = found
+    _gui_api = importlib.import_module("viser._gui_api")
+    if getattr(_gui_api, "_make_uuid", None) is not current:
         return False
     import itertools  # noqa: PLC0415
     import uuid  # noqa: PLC0415
