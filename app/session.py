@@ -131,7 +131,7 @@ LABEL_SETTLE_S = 0.3
 ORDER = {"robot": 0, "status": 1, "joints": 10, "singularity": 20, "view": 30, "simulation": 40, "other": 50}
 """Where things sit in the controls panel (top to bottom)."""
 
-UNREPORTED_TABS_S = 10.0
+UNREPORTED_TABS_S = 30.0
 """A page's script reports the notebook tab it shows once the page has loaded; a tab whose client
 has said nothing this long after it was built (a script, a page whose scripts cannot run) gets every
 waiting notebook tab made (``App`` calls ``Session.make_every_tab``)."""
@@ -250,8 +250,17 @@ class Views(dict):
                 entry = self._waiting.pop(name, None)
                 if entry is None or (session is not None and session.closed):
                     continue
-                with one_wake([session.client]) if session is not None else contextlib.nullcontext():
+                if session is None:
                     entry[1]()
+                    continue
+                status = session.status_plain
+                with one_wake([session.client]):
+                    entry[1]()
+                # A view made at connect could not touch the status line for long: the app set it
+                # after the views ("Following the presenter ...").  One made later must not either
+                # (e.g. the Derivation's "Deriving…" then "Ready."): its progress shows in its tab.
+                if session.status_plain != status:
+                    session.status(status)
 
     def __missing__(self, name: str):
         self.make_waiting(lambda n, _title: n == name)
@@ -644,6 +653,11 @@ class Session:
     @property
     def text_scale(self) -> float:
         return self._text_scale
+
+    @property
+    def status_plain(self) -> str:
+        """The status line's text (as given to :meth:`status`)."""
+        return self._status_plain
 
     @property
     def status_text(self) -> str:

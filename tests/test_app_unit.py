@@ -582,9 +582,12 @@ def test_notebook_tabs_are_made_when_first_shown_in_that_tab_only(monkeypatch):
             # another view asks for one: it is made then (at the current robot and pose)
             assert "derivation" not in s_other.views
             s_other.set_robot("planar2r")
-            derivation = s_other.views["derivation"]
+            s_other.status("Following the presenter.")  # a line the app set, as in presenter mode
+            derivation = s_other.views["derivation"]  # it starts deriving the 2R ("Deriving…" in its tab)
             assert derivation is s_other.views["derivation"] and s_other.views.get("trajectory") is None
             _run(loop, other.wait_until(timeout=20, condition=lambda cl: lazy["Derivation"] in buttons(cl)))
+            _wait(lambda: "steps below" in derivation.w["message"].content)  # derived
+            assert s_other.status_plain == "Following the presenter."  # a view made later leaves the line alone
             assert not {lazy["Matrices"], lazy["Trajectory"]} & buttons(other)
 
             # the client that never reported gets every tab after the deadline; the others do not
