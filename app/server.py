@@ -305,8 +305,12 @@ class App:
                 if not left and not deadlines:
                     break
                 wait = min([s.last_throttled + THROTTLE_S for s in left] + deadlines) - time.monotonic()
-                if wait > 0 and self._stop.wait(wait):
-                    return
+                if wait > 0:
+                    # until the nearest deadline, or sooner when new work comes (shutdown sets it too)
+                    self._due_wake.wait(wait)
+                    self._due_wake.clear()
+                    if self._stop.is_set():
+                        return
 
     # ------------------------------------------------------------------ presenter
     def try_presenter(self, session: Session, text: str, *, submitted: bool = False):
