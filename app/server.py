@@ -54,6 +54,9 @@ __all__ = ["App", "PortInUse", "check_port", "start"]
 
 log = logging.getLogger("app")
 
+WARM_UP_JOIN_S = 20.0
+"""How long ``App.shutdown`` waits for the start-up warm-up to finish its current step."""
+
 EXTRA_VIEWS: tuple[str, ...] = ()
 """Optional modules that define ``build(session)``; called once per new tab after the views."""
 
@@ -94,6 +97,8 @@ class App:
     waiting notebook tab made (``UNREPORTED_TABS_S``)."""
     _trim_timer: threading.Timer | None = None
     _gate: "PresenterGate | None" = None
+    warm_up: threading.Thread | None = None
+    """The start-up warm-up (``_warm_up``), joined by ``shutdown``."""
     _class_progress: "ClassProgress | None" = None
 
     @property
@@ -162,6 +167,8 @@ class App:
         if self.course is not None:
             self.course.close()
         self.server.stop()
+        if self.warm_up is not None:  # it stops at its next step; exiting while it imports can abort
+            self.warm_up.join(timeout=WARM_UP_JOIN_S)
 
     def open_sessions(self) -> list[Session]:
         with self.lock:
@@ -482,28 +489,42 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
     app.attach()
     if course is not None:
         course.watch()
-    threading.Thread(target=_warm_up, args=(robots.load(robot), course is not None), name="app-warm-up",
-                     daemon=True).start()
+    app.warm_up = threading.Thread(target=_warm_up, args=(robots.load(robot), course is not None, app._stop),
+                                   name="app-warm-up", daemon=True)
+    app.warm_up.start()
     return app
 
 
-def _warm_up(arm: robots.Robot, with_course: bool) -> None:
+def _warm_up(arm: robots.Robot, with_course: bool, stop: threading.Event) -> None:
     """Load the first robot's meshes, the sympy printing and (without a course folder, which loads its
     own) the built-in lessons, and measure the simulator's speed, in the background after start-up,
-    so the first tabs do not wait for them (seconds on a busy machine) nor compute them each."""
+    so the first tabs do not wait for them (seconds on a busy machine) nor compute them each.
+
+    It checks ``stop`` between steps, and ``App.shutdown`` waits for it: a thread still importing an
+    extension module while the interpreter exits can abort the process (seen: a nanobind module's
+    "Critical nanobind error" and exit code -6 on a Ctrl-C right after start-up)."""
     from .scene import mesh_arrays  # noqa: PLC0415
 
-    try:
-        mesh_arrays(arm)
+    def lessons():
+        from .views.lessons import builtin_content  # noqa: PLC0415
+
+        builtin_content()  # the lessons and exercises, parsed and checked once for every tab
+
+    def math_printing():
         from . import mathview  # noqa: PLC0415
 
         mathview.dh_table_html(arm)
-        if not with_course:
-            from .views.lessons import builtin_content  # noqa: PLC0415
 
-            builtin_content()  # the lessons and exercises, parsed and checked once for every tab
+    def simulator_speed():
         from .views.trajectory import measured_realtime_factor  # noqa: PLC0415
 
         measured_realtime_factor(arm)  # while the machine is quiet, before the class connects
+
+    steps = [lambda: mesh_arrays(arm), math_printing] + ([] if with_course else [lessons]) + [simulator_speed]
+    try:
+        for step in steps:
+            if stop.is_set():
+                return
+            step()
     except Exception:  # noqa: BLE001 - the tab will report it when it needs them
         log.debug("warm-up failed", exc_info=True)

@@ -135,7 +135,7 @@ def test_subprocess_prints_url_serves_200_prints_token_and_stops_cleanly():
             assert r.status == 200
         proc.send_signal(2)  # Ctrl-C
         out, _ = proc.communicate(timeout=30)
-        assert proc.returncode == 0
+        assert proc.returncode == 0, out
         assert "Traceback" not in out
     finally:
         if proc.poll() is None:
