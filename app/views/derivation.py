@@ -248,11 +248,12 @@ class DerivationView(View):
         for key in ("step", "prev", "next", "step_latex", "export", "show_doc"):
             w[key].visible = True
         w["numeric_only"].visible = False
-        note = "" if model.numeric else f" (numbers need values for: {', '.join(model.missing)})"
-        self.message(f"{model.title}: all {len(model.steps)} steps below{note}. Previous / Next move the marker.")
         w["doc"].value = model.latex_document if w["show_doc"].value else ""
         self.render_document()
         self.render_step()
+        # last: the page shows "all N steps below" once the steps are sent (messages arrive in order)
+        note = "" if model.numeric else f" (numbers need values for: {', '.join(model.missing)})"
+        self.message(f"{model.title}: all {len(model.steps)} steps below{note}. Previous / Next move the marker.")
 
     def show_numeric_only(self, numbers: bool) -> None:
         self.model = None

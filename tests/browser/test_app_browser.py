@@ -18,6 +18,7 @@ from tests.support.browser import (
     TRACEBACK,
     choose_option,
     open_app,
+    open_folder,
     page_text,
     set_slider,
     slider_labels,
@@ -139,9 +140,7 @@ def _view_clip(page) -> dict:
 def _labels_checkbox(page):
     """View > Labels of ``page`` (the folder opened first when it is closed)."""
     box = page.get_by_label("Labels", exact=True)
-    if not box.is_visible():
-        page.get_by_text("View", exact=True).last.click()
-    box.wait_for(state="visible")
+    open_folder(page, "View", box)
     return box
 
 

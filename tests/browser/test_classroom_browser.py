@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from tests.support import app_process
-from tests.support.browser import (TIMEOUT_MS, SceneWatch, click_button, open_app, open_tab, page_text,
+from tests.support.browser import (TIMEOUT_MS, SceneWatch, click_button, open_app, open_folder, open_tab, page_text,
                                    set_slider, slider_labels, slider_row, slider_value, wait_slider_value, wait_text)
 
 pytestmark = pytest.mark.browser
@@ -84,9 +84,7 @@ def wait_input_value(page, label: str, want: str) -> None:
 
 def open_view_folder(page) -> None:
     """Expand the controls' "View" folder (collapsed by default) if the DH row dropdown is hidden."""
-    if not slider_row(page, "DH parameters of row").filter(visible=True).count():
-        page.get_by_text("View", exact=True).filter(visible=True).first.click(force=True, timeout=TIMEOUT_MS)
-        slider_row(page, "DH parameters of row").filter(visible=True).first.wait_for(timeout=TIMEOUT_MS)
+    open_folder(page, "View", slider_row(page, "DH parameters of row").filter(visible=True))
 
 
 def work_alone(page) -> None:

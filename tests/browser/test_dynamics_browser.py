@@ -34,7 +34,9 @@ def test_the_whole_planar2r_derivation_is_one_document_with_a_current_step(plana
     open_app(page, planar_app.url, sliders=PLANAR.n)
     open_tab(page, "Derivation")
     _wait_text(page, f"all {len(model.steps)} steps below")          # derived in the background, on its own
-    # every step is in the document at once, with its anchor
+    # every step is in the document at once, with its anchor (the document may paint a frame after the line)
+    page.wait_for_function("n => document.querySelectorAll('[id^=dh-step-]').length >= n", arg=len(model.steps),
+                           timeout=TIMEOUT_MS)
     ids = page.evaluate("() => [...document.querySelectorAll('[id^=dh-step-]')].map(e => e.id)")
     assert ids == [f"dh-step-{s.number}" for s in model.steps]
     for step in model.steps[1:target.number]:   # presenting: Next moves the marker one step

@@ -25,6 +25,7 @@ from tests.support.browser import (
     SceneWatch,
     choose_option,
     open_app,
+    open_folder,
     open_tab,
     slider_row,
     until,
@@ -95,20 +96,12 @@ def test_a_lesson_step_that_changes_robot_or_pose_reframes_the_camera(planar_app
     until(page, lambda: len(camera.camera_position) > before, "a camera move after the step's new pose")
 
 
-def _open_folder(title, row) -> bool:
-    """Click the folder's title unless ``row`` (a widget in it) is already visible; True once it is."""
-    if row.count() and row.first.evaluate("e => e.checkVisibility() && e.getBoundingClientRect().height > 0"):
-        return True
-    title.evaluate("e => e.scrollIntoView({block: 'center'})")
-    title.click(force=True, timeout=TIMEOUT_MS)
-    return False
-
-
 def test_projector_text_size_sets_larger_math_that_is_not_clipped(planar_app, new_page):
     page = new_page(width=1280, height=720)
     open_app(page, planar_app.url, sliders=PLANAR.n)
     open_tab(page, "Derivation")
-    page.wait_for_function("() => document.body.innerText.includes('steps below')", timeout=WAIT_MS)
+    page.wait_for_function("() => document.body.innerText.includes('steps below')"
+                           " && document.querySelector('.dh-step .dh-math math')", timeout=WAIT_MS)
     sizes = """() => [...document.querySelectorAll('.dh-step .dh-math')].map(b => {
         const r = b.getBoundingClientRect(), m = b.querySelector('math');
         const nb = document.querySelector('[data-dock-region=left]').getBoundingClientRect();
@@ -116,10 +109,9 @@ def test_projector_text_size_sets_larger_math_that_is_not_clipped(planar_app, ne
                 scroll: b.scrollWidth, client: b.clientWidth, overflow: getComputedStyle(b).overflowX}; })"""
     desk = page.evaluate(sizes)
     row = slider_row(page, "Text size")                         # in the View folder, which starts closed
-    title = page.locator("xpath=//*[normalize-space(text())='View']").first
-    until(page, lambda: _open_folder(title, row), "the View folder open", timeout_ms=TIMEOUT_MS)
+    open_folder(page, "View", row)
     projector = next(name for name in TEXT_SIZES if name.startswith("projector"))
-    # a plain (not forced) click: Playwright waits until the folder has finished opening
+    # a plain (not forced) click: Playwright waits until the dropdown can take it
     row.locator("input.mantine-Select-input").click(timeout=TIMEOUT_MS)
     page.get_by_role("option", name=projector, exact=True).click(timeout=TIMEOUT_MS)
     factor = TEXT_SIZES[projector]

@@ -101,6 +101,34 @@ def slider_row(page, label: str):
     )
 
 
+def open_folder(page, title: str, inside) -> None:
+    """Open the controls folder titled ``title`` unless ``inside`` (a locator of a widget in it) is
+    already visible, and wait until that widget is visible and has stopped moving.
+
+    One click, then a wait for its effect: clicking again before a slow page has started the opening
+    animation would close the folder again (seen in CI at 1280x720)."""
+    shown = "e => e.checkVisibility() && e.getBoundingClientRect().height > 0"
+    for _ in range(3):
+        if inside.count() and inside.first.evaluate(shown):
+            break
+        header = page.get_by_text(title, exact=True).filter(visible=True).first
+        header.evaluate("e => e.scrollIntoView({block: 'center'})")
+        header.click(force=True, timeout=TIMEOUT_MS)
+        try:
+            inside.first.wait_for(state="visible", timeout=TIMEOUT_MS // 3)
+        except Exception:  # noqa: BLE001 - the click did not open it (it landed mid-render): once more
+            continue
+        break
+    inside.first.wait_for(state="visible", timeout=TIMEOUT_MS)
+    bottom, was = (lambda: inside.first.evaluate("e => e.getBoundingClientRect().bottom")), None
+    for _ in range(TIMEOUT_MS // 200):  # the opening animation has ended when it stops moving
+        now = bottom()
+        if now == was:
+            return
+        was = now
+        page.wait_for_timeout(200)
+
+
 def slider_value(page, label: str) -> float:
     """The slider's current value, read from its thumb's ``aria-valuenow``."""
     return float(slider_row(page, label).locator("[role=slider]").get_attribute("aria-valuenow", timeout=TIMEOUT_MS))
