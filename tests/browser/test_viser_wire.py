@@ -56,6 +56,10 @@ def test_client_registers_sees_sliders_and_moves_one(bare):
             assert labels == [f"{label} [deg]" for label in bare_viser.JOINT_LABELS]
             uuid = client.slider_uuid("q5 (wrist 2) [deg]")
             assert client.value_of(uuid) == pytest.approx(bare_viser.HOME_DEG[4])
+            # the home pose is sent after the sliders: read it first, so the move's pose is the next one
+            home = await client.wait_for(lambda m: m["type"] == "SetOrientationMessage" and m["name"] == "/tool")
+            home_half = math.radians(bare_viser.HOME_DEG[4]) / 2
+            assert home["wxyz"] == pytest.approx([math.cos(home_half), 0.0, math.sin(home_half), 0.0])
 
             start = len(client.messages)
             await client.set_value(uuid, 30.0)
@@ -64,10 +68,11 @@ def test_client_registers_sees_sliders_and_moves_one(bare):
             )
             half = math.radians(30.0) / 2  # bare_viser turns /tool about y by q5
             assert pose["wxyz"] == pytest.approx([math.cos(half), 0.0, math.sin(half), 0.0])
-            readout = await client.wait_for(
-                lambda m: m["type"] == "GuiUpdateMessage" and "content" in m["updates"], start=start
-            )
-            assert "sin q5 = 0.50" in readout["updates"]["content"]
+            readouts = []   # the readout after the move (the home readout may still be arriving)
+            await client.wait_for(lambda m: m["type"] == "GuiUpdateMessage" and "content" in m["updates"]
+                                  and (readouts.append(m["updates"]["content"]) or "sin q5 = 0.50" in readouts[-1]),
+                                  start=start)
+            assert "sin q5 = 0.50" in readouts[-1], readouts
 
     _run(scenario())
 
