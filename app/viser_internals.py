@@ -28,6 +28,10 @@ clearly whether the fast path is on:
   connects); this answers a str / None / bool / int / float field by one lookup of its type hint.
 * :func:`fast_gui_ids` - viser's GUI ids are ``str(uuid.uuid4())`` (a system call each); this counts
   them after one random uuid4 prefix per process.
+* :func:`shared_compressors` - viser makes a zstd compressor for every tab's connection, whose
+  workspace grows to fit the largest window it ever compressed (a tab's build: ~0.3-1 MB each,
+  kept while the tab is open: most of a tab's memory outside Python's heap); this gives every
+  connection served by one thread the same compressor (``_infra.zstandard.ZstdCompressor``).
 * :func:`one_wake` - groups the messages queued for many tabs (the presenter's broadcaster
   drawing every follower) and wakes viser's event loop once for all of them, instead of once per
   tab (each wake is a ``call_soon_threadsafe``: a write to the loop's self-pipe, ~10 % of the
@@ -46,12 +50,14 @@ import contextlib
 import functools
 import importlib
 import logging
+import threading
 from functools import lru_cache
 
 import numpy as np
 
 __all__ = ["FastPath", "add_shared_meshes", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters", "fast_prop_casts",
-           "fast_serialization", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped", "set_node_pose"]
+           "fast_serialization", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped", "set_node_pose",
+           "shared_compressors"]
 
 log = logging.getLogger("app")
 
@@ -389,6 +395,53 @@ def fast_gui_ids() -> bool:
     return True
 
 
+class _SharedZstandard:
+    """Stands in for the ``zstandard`` module inside ``viser.infra._infra``: ``ZstdCompressor(level=n)``
+    returns the calling thread's one compressor at level ``n``; any other call or name is zstandard's.
+
+    A ``ZstdCompressor`` is not safe to use from two threads at once, but viser's connections all
+    compress in its one event-loop thread, between two awaits (``compress`` is a whole frame each
+    time, with nothing carried from one frame to the next), so one per thread is enough."""
+
+    def __init__(self, module) -> None:
+        self.module = module
+        self._local = threading.local()
+
+    def __getattr__(self, name: str):
+        return getattr(self.module, name)
+
+    def ZstdCompressor(self, *args, **kwargs):  # noqa: N802 - zstandard's name
+        if args or set(kwargs) - {"level"}:
+            return self.module.ZstdCompressor(*args, **kwargs)
+        level = kwargs.get("level", 3)
+        by_level = self._local.__dict__.setdefault("by_level", {})
+        compressor = by_level.get(level)
+        if compressor is None:
+            compressor = by_level[level] = self.module.ZstdCompressor(level=level)
+        return compressor
+
+
+def shared_compressors() -> bool:
+    """Make every viser connection served by one thread share one zstd compressor.
+
+    viser 1.1 makes ``zstandard.ZstdCompressor(level=1)`` for each connection
+    (``_infra._message_producer``).  A compressor keeps the workspace of the largest input it has
+    compressed: a UR5 tab's build (lessons, controls) leaves ~0.3-1 MB per open tab, measured with
+    ``ZstdCompressor.memory_size()``, and bare viser's small windows far less.  Idempotent; returns
+    True when installed, False on a viser laid out differently (nothing changed)."""
+    try:
+        from viser.infra import _infra  # noqa: PLC0415
+    except ImportError:
+        return False
+    current = getattr(_infra, "zstandard", None)
+    if isinstance(current, _SharedZstandard):
+        return True
+    if not callable(getattr(current, "ZstdCompressor", None)):
+        return False
+    _infra.zstandard = _SharedZstandard(current)
+    return True
+
+
 def _message_buffer(client):
     """The per-tab outgoing ``AsyncMessageBuffer`` of a viser ``ClientHandle`` (None if laid out differently)."""
     get = getattr(getattr(client, "_websock_connection", None), "get_message_buffer", None)
@@ -457,20 +510,21 @@ class FastPath:
 
     def __init__(self, poses: bool, meshes: bool, stop_check: bool, hints: bool = False, wakes: bool = False,
                  nodes: bool = False, pose_setters: bool = False, casts: bool = False, serialization: bool = False,
-                 gui_ids: bool = False) -> None:
+                 gui_ids: bool = False, compressors: bool = False) -> None:
         self.poses, self.meshes, self.stop_check, self.hints, self.wakes = poses, meshes, stop_check, hints, wakes
         self.nodes, self.pose_setters, self.casts = nodes, pose_setters, casts
-        self.serialization, self.gui_ids = serialization, gui_ids
+        self.serialization, self.gui_ids, self.compressors = serialization, gui_ids, compressors
 
     @property
     def on(self) -> bool:
         return self.poses and self.meshes and self.stop_check and self.hints and self.wakes and self.nodes \
-            and self.pose_setters and self.casts and self.serialization and self.gui_ids
+            and self.pose_setters and self.casts and self.serialization and self.gui_ids and self.compressors
 
     def __repr__(self) -> str:
         return (f"FastPath(poses={self.poses}, meshes={self.meshes}, stop_check={self.stop_check}, "
                 f"hints={self.hints}, wakes={self.wakes}, nodes={self.nodes}, pose_setters={self.pose_setters}, "
-                f"casts={self.casts}, serialization={self.serialization}, gui_ids={self.gui_ids})")
+                f"casts={self.casts}, serialization={self.serialization}, gui_ids={self.gui_ids}, "
+                f"compressors={self.compressors})")
 
 
 def self_test(server) -> FastPath:
@@ -482,6 +536,7 @@ def self_test(server) -> FastPath:
     casts = fast_prop_casts()
     serialization = fast_serialization()
     gui_ids = fast_gui_ids()
+    compressors = shared_compressors()
     try:
         if cache_prop_hints():
             import typing  # noqa: PLC0415
@@ -516,11 +571,12 @@ def self_test(server) -> FastPath:
         log.debug("viser self-test failed", exc_info=True)
     stop_check = getattr(getattr(server, "_websock_server", None), "_server_thread", None) is not None
     wakes = _buffer_layout_ok()
-    result = FastPath(poses, meshes, stop_check, hints, wakes, nodes, pose_setters, casts, serialization, gui_ids)
+    result = FastPath(poses, meshes, stop_check, hints, wakes, nodes, pose_setters, casts, serialization, gui_ids,
+                      compressors)
     if result.on:
         log.info("viser %s: fast path on (node poses, shared meshes, stop check, type hints per class, one wake "
                  "per broadcast, scene nodes by name, pose setters without np.allclose, property casts, plain fields "
-                 "serialized at once, GUI ids without a system call)",
+                 "serialized at once, GUI ids without a system call, one zstd compressor per thread)",
                  viser.__version__)
     else:
         off = [name for name, ok in (("node poses via _queue_scene_message", poses),
@@ -531,7 +587,8 @@ def self_test(server) -> FastPath:
                                      ("pose setters without np.allclose", pose_setters),
                                      ("property casts with the array hints built once", casts),
                                      ("plain message fields serialized at once", serialization),
-                                     ("GUI ids counted, not drawn from os.urandom", gui_ids)) if not ok]
+                                     ("GUI ids counted, not drawn from os.urandom", gui_ids),
+                                     ("one zstd compressor per thread, not per tab", compressors)) if not ok]
         log.warning("viser %s: fast path OFF for %s - app/viser_internals.py falls back to the public API "
                     "(slower per update, more memory per tab)", viser.__version__, ", ".join(off))
     return result

@@ -324,3 +324,61 @@ def test_shared_meshes_arrive_whole_and_every_tab_points_at_the_one_copy(server,
     finally:
         asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
         loop.call_soon_threadsafe(loop.stop)
+
+
+def test_connections_share_one_compressor_per_thread_and_every_tab_still_decodes_its_own(server):
+    """With ``shared_compressors`` viser's connections (all in its event-loop thread) compress with
+    one zstd compressor: two tabs each get a large, different HTML block whole (decoded by the
+    test's own wire client), and a compressor asked for from another thread is another one."""
+    import asyncio  # noqa: PLC0415
+    import contextlib  # noqa: PLC0415
+    import random  # noqa: PLC0415
+    import threading  # noqa: PLC0415
+
+    from viser.infra import _infra  # noqa: PLC0415
+
+    from tests.support.viser_wire import WireClient  # noqa: PLC0415
+
+    assert viser_internals.shared_compressors()
+    assert viser_internals.shared_compressors()  # idempotent
+    here = _infra.zstandard.ZstdCompressor(level=1)
+    assert _infra.zstandard.ZstdCompressor(level=1) is here
+    elsewhere = []
+    t = threading.Thread(target=lambda: elsewhere.append(_infra.zstandard.ZstdCompressor(level=1)))
+    t.start()
+    t.join()
+    assert elsewhere[0] is not here
+    assert _infra.zstandard.ZstdCompressor(level=12, threads=-1) is not here  # other arguments: zstandard's own
+    rng = random.Random(12)
+    texts = ["".join(rng.choice("abcdefghij <>/=") for _ in range(120_000)) for _ in range(2)]
+    served = []
+
+    def build(client) -> None:
+        served.append(client)
+        client.gui.add_html(texts[len(served) - 1])
+
+    server.on_client_connect(build)
+    loop = asyncio.new_event_loop()
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
+    stack = contextlib.AsyncExitStack()
+    url = f"http://127.0.0.1:{server.get_port()}"
+
+    def html_of(client):
+        found = [m["props"]["content"] for m in client.messages if m.get("type") == "GuiHtmlMessage"]
+        return found[-1] if found else None
+
+    async def open_two():
+        clients = []
+        for _ in range(2):  # one after the other, so that tab k gets texts[k]
+            clients.append(await stack.enter_async_context(WireClient.connect(url)))
+            await clients[-1].wait_until(lambda cl: html_of(cl) is not None, timeout=30)
+        return clients
+
+    try:
+        wire = asyncio.run_coroutine_threadsafe(open_two(), loop).result(60)
+        assert [html_of(c) for c in wire] == texts
+    finally:
+        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
+        loop.call_soon_threadsafe(loop.stop)
+        thread.join(5)
