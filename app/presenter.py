@@ -16,7 +16,11 @@ The presenter's pose handler only stores the presenter's newest :class:`~app.ses
 once, by the presenter's own tab) and wakes ONE broadcaster thread (:meth:`Presenter._broadcast_loop`),
 which applies that same object to every follower (``Session.follow``), waking viser's event loop once
 per round (:func:`app.viser_internals.one_wake`): when it falls behind, intermediate poses are
-dropped, never the last one.  At most every ``THROTTLE_S`` (longer for a class so large that the pass
+dropped, never the last one.  A follower whose connection has not yet taken what the last round
+queued for it (:func:`app.viser_internals.behind`: viser's event loop has not come to it) is left
+out of the round and drawn again ``RETRY_S`` later with whatever pose is newest then: a pose queued
+behind another one would only replace it, and making it took the event loop's time (with 200
+followers the broadcaster held the interpreter as long as viser's sending did).  At most every ``THROTTLE_S`` (longer for a class so large that the pass
 would take more than a third of that: :meth:`Presenter.slow_interval`), and once after the last move,
 a slower pass runs the followers' other pose handlers (matrices, lessons, dynamics numbers).  A robot switch
 is applied to the followers at once, in the presenter's callback (rare; it builds scene trees).
@@ -34,7 +38,7 @@ import numpy as np
 import robots
 
 from .session import THROTTLE_S, Pose
-from .viser_internals import one_wake, server_stopped
+from .viser_internals import behind, one_wake, server_stopped
 
 if TYPE_CHECKING:  # pragma: no cover
     from .server import App
@@ -48,6 +52,8 @@ SLOW_SHARE = 3.0
 """A slow pass over the class may take at most 1 / SLOW_SHARE of the time between two passes."""
 SLOW_GROUP = 20
 """The slow pass (matrices, numbers) is sent to this many followers at a time (one event-loop wake each)."""
+RETRY_S = 0.01
+"""Seconds before the broadcaster comes back to the followers it left out of a round (still sending)."""
 
 
 class Presenter:
@@ -204,10 +210,12 @@ class Presenter:
                 s.report(exc, "following the presenter")
 
     def _broadcast_loop(self) -> None:
-        slow_due = False
+        slow_due = retry = False
         while not self._stop.is_set():
             timeout = max(0.0, self._last_slow + self.slow_interval() - time.monotonic()) if slow_due else 1.0
-            if not self._wake.wait(timeout) and not slow_due:
+            if retry:
+                timeout = min(timeout, RETRY_S)
+            if not self._wake.wait(timeout) and not slow_due and not retry:
                 if server_stopped(self.app.server):
                     return
                 continue
@@ -215,35 +223,39 @@ class Presenter:
                 return
             self._wake.clear()
             try:
-                slow_due = not self._broadcast(slow=time.monotonic() - self._last_slow >= self.slow_interval())
+                slow_done, retry = self._broadcast(slow=time.monotonic() - self._last_slow >= self.slow_interval())
+                slow_due = not slow_done
             except Exception:  # noqa: BLE001 - the thread must survive anything
                 log.exception("presenter broadcast failed")
-                slow_due = False
+                slow_due = retry = False
 
-    def _broadcast(self, *, slow: bool) -> bool:
-        """One round: the newest pose to every follower, then with ``slow`` their other handlers.
-        Returns False if the slow pass is still to do."""
+    def _broadcast(self, *, slow: bool) -> tuple[bool, bool]:
+        """One round: the newest pose to every follower that has sent what it was given before, then
+        with ``slow`` their other handlers.  Returns (whether the slow pass is done, whether a
+        follower was left out of this round's pose)."""
         followers = self._followers()
         robot, q = self.snapshot()
         if q is None or not followers:
-            return True
+            return True, False
         arm = robot if isinstance(robot, robots.Robot) else robots.load(robot)
         if len(q) != arm.n:
-            return True
+            return True, False
         with self._lock:
             shared = self._pose
             if shared is None or shared.arm is not arm or not np.array_equal(shared.q, q):
                 shared = self._pose = Pose.compute(arm, q)  # a take-over or robot switch: q without a Pose
-        with one_wake([s.client for s in followers]):  # viser's event loop is woken once, not per follower
-            for s in followers:
+        ready = [s for s in followers if not behind(s.client)]
+        with one_wake([s.client for s in ready]):  # viser's event loop is woken once, not per follower
+            for s in ready:
                 try:
                     if s.robot is not arm:
                         s.set_robot(arm)  # a tab that joined during a robot switch
                     s.follow(shared)
                 except Exception as exc:  # noqa: BLE001
                     s.report(exc, "following the presenter")
+        left_out = len(ready) < len(followers)
         if not slow:
-            return False
+            return False, left_out
         # Start where the last interrupted pass stopped, so that while the presenter keeps moving
         # every follower's matrices still refresh in turn.
         k = self._slow_cursor % len(followers)
@@ -254,7 +266,7 @@ class Presenter:
                 for i, s in enumerate(group, start=start):
                     if self._wake.is_set():  # a newer pose: poses first, the rest of this pass later
                         self._slow_cursor = k + i
-                        return False
+                        return False, left_out
                     t0 = time.thread_time()
                     try:
                         s.follow(shared, slow=True)
@@ -262,7 +274,7 @@ class Presenter:
                         s.report(exc, "following the presenter")
                     self._slow_cost += 0.1 * (time.thread_time() - t0 - self._slow_cost)
         self._last_slow = time.monotonic()
-        return True
+        return True, left_out
 
     def slow_interval(self) -> float:
         """Seconds between two slow passes while the presenter moves: ``THROTTLE_S``, or longer when

@@ -37,6 +37,9 @@ clearly whether the fast path is on:
   tab (each wake is a ``call_soon_threadsafe``: a write to the loop's self-pipe, ~10 % of the
   server's samples with 200 followers): holds each tab's ``AsyncMessageBuffer.atomic_counter``
   and releases them together.
+* :func:`behind` - whether a tab's connection has yet to take messages queued for it
+  (``AsyncMessageBuffer.generator_cursors``): the presenter's broadcaster skips such a follower
+  for a round instead of queueing a pose that would only replace the one still waiting.
 * :func:`scene_nodes` - a tab's scene nodes by name (``scene._handle_from_node_name``), so that
   the label layout can compose a label's world position from its ancestors' poses
   (``app.scene.label_spots``).
@@ -55,7 +58,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["FastPath", "add_shared_meshes", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters", "fast_prop_casts",
+__all__ = ["FastPath", "add_shared_meshes", "behind", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters", "fast_prop_casts",
            "fast_serialization", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped", "set_node_pose",
            "shared_compressors"]
 
@@ -74,8 +77,10 @@ def _messages():
 
 
 def set_node_pose(handle, wxyz: tuple[float, ...], position: tuple[float, ...]) -> bool:
-    """``handle.wxyz = wxyz; handle.position = position``, fast (the caller has already compared
-    the pose).  Returns True on the fast path, False when it fell back to viser's setters."""
+    """``handle.wxyz = wxyz; handle.position = position``, fast: the caller has already decided that
+    the pose changed, and only a part that differs at all is sent (a revolute joint with a_i = 0
+    turns its frame without moving it: one message, not two).  Returns True on the fast path,
+    False when it fell back to viser's setters."""
     impl = getattr(handle, "_impl", None)
     queue = getattr(getattr(impl, "api", None), "_queue_scene_message", None)
     messages = _messages()
@@ -85,10 +90,12 @@ def set_node_pose(handle, wxyz: tuple[float, ...], position: tuple[float, ...]) 
         handle.wxyz = wxyz
         handle.position = position
         return False
-    impl.wxyz[:] = wxyz
-    impl.position[:] = position
-    queue(messages.SetOrientationMessage(impl.name, wxyz))
-    queue(messages.SetPositionMessage(impl.name, position))
+    if impl.wxyz.tolist() != list(wxyz):
+        impl.wxyz[:] = wxyz
+        queue(messages.SetOrientationMessage(impl.name, wxyz))
+    if impl.position.tolist() != list(position):
+        impl.position[:] = position
+        queue(messages.SetPositionMessage(impl.name, position))
     return True
 
 
@@ -450,6 +457,22 @@ def _message_buffer(client):
     return buffer if ok else None
 
 
+def behind(client) -> bool:
+    """True while viser has not yet taken for sending every message queued for ``client`` (a viser
+    ``ClientHandle``): its connection's window generator is behind the tab's newest message
+    (``AsyncMessageBuffer.generator_cursors``), because viser's event loop has not come to it yet
+    or the socket is still busy with an earlier window.  False when it has caught up, when the
+    connection has no generator (connecting, or gone), and on a viser laid out differently."""
+    buffer = _message_buffer(client)
+    cursors = getattr(buffer, "generator_cursors", None)
+    counter = getattr(buffer, "message_counter", None)
+    client_id = getattr(client, "client_id", None)
+    if not isinstance(cursors, dict) or not isinstance(counter, int):
+        return False
+    last_taken = cursors.get(client_id)
+    return isinstance(last_taken, int) and last_taken < counter - 1
+
+
 def _buffer_layout_ok() -> bool:
     """viser's per-tab message buffer has the fields :func:`one_wake` holds and releases."""
     try:
@@ -460,8 +483,8 @@ def _buffer_layout_ok() -> bool:
     import dataclasses  # noqa: PLC0415
 
     fields = {f.name for f in dataclasses.fields(AsyncMessageBuffer)}
-    return {"atomic_counter", "buffer_lock", "event_loop", "message_event"} <= fields \
-        and hasattr(_viser.ClientHandle, "atomic")
+    return {"atomic_counter", "buffer_lock", "event_loop", "message_event", "generator_cursors",
+            "message_counter"} <= fields and hasattr(_viser.ClientHandle, "atomic")
 
 
 @contextlib.contextmanager
@@ -575,14 +598,14 @@ def self_test(server) -> FastPath:
                       compressors)
     if result.on:
         log.info("viser %s: fast path on (node poses, shared meshes, stop check, type hints per class, one wake "
-                 "per broadcast, scene nodes by name, pose setters without np.allclose, property casts, plain fields "
+                 "per broadcast, followers behind skipped, scene nodes by name, pose setters without np.allclose, property casts, plain fields "
                  "serialized at once, GUI ids without a system call, one zstd compressor per thread)",
                  viser.__version__)
     else:
         off = [name for name, ok in (("node poses via _queue_scene_message", poses),
                                      ("shared mesh arrays", meshes), ("server stop check", stop_check),
                                      ("type hints cached per props class", hints),
-                                     ("one event-loop wake per broadcast", wakes),
+                                     ("one event-loop wake per broadcast, a follower still sending skipped", wakes),
                                      ("scene nodes by name (the labels keep their first anchors)", nodes),
                                      ("pose setters without np.allclose", pose_setters),
                                      ("property casts with the array hints built once", casts),
