@@ -200,6 +200,8 @@ class App:
             return
         t1 = time.perf_counter()
         for spec in VIEWS:
+            if session.closed:  # the tab left (or reloaded) while it was being built
+                return
             title = _lazy_tab(spec)
             if title is not None:  # made when its tab is first shown (Session.defer_view)
                 with session.lock:
@@ -221,7 +223,11 @@ class App:
         # A tab is ~10^5 long-lived objects; with a class connected, one full (generation 2) garbage
         # collection scans them all and stops every thread for ~0.5 s (measured: the presenter's
         # 95th-percentile lag).  Frozen objects are skipped by the collector; a departure unfreezes.
-        gc.freeze()
+        # Not once the tab has left: _on_disconnect (which takes it out under the lock first) has
+        # already unfrozen, and a freeze now would keep that departed tab until the next departure.
+        with self.lock:
+            if self.sessions.get(client.client_id) is session:
+                gc.freeze()
         self._trim_soon()
         if self.presenter_state is not None:
             self.presenter_state.wake()  # the presenter may have moved while this tab was being built
@@ -235,7 +241,8 @@ class App:
     def _on_disconnect(self, client: "viser.ClientHandle") -> None:
         with self.lock:
             session = self.sessions.pop(client.client_id, None)
-            self._tabs_due.pop(session, None)  # a departed tab's views are not kept until its deadline
+            for due in (self._tabs_due, self._labels_due, self._due):  # nothing keeps a departed tab
+                due.pop(session, None)
         if session is not None:
             if self.presenter_state is not None:
                 self.presenter_state.left(session)
@@ -284,40 +291,46 @@ class App:
             if self._stop.is_set() or server_stopped(self.server):
                 return
             self._due_wake.clear()
-            while True:
-                now = time.monotonic()
-                with self.lock:
-                    waiting = list(self._due)
-                    ready = [s for s in waiting if s.closed or now - s.last_throttled >= THROTTLE_S]
-                    for s in ready:
-                        del self._due[s]
-                    left = [s for s in waiting if s not in ready]
-                    settled = [s for s, deadline in self._labels_due.items() if s.closed or deadline <= now]
-                    for s in settled:
-                        del self._labels_due[s]
-                    unreported = [s for s, deadline in self._tabs_due.items() if s.closed or deadline <= now]
-                    for s in unreported:
-                        del self._tabs_due[s]
-                    deadlines = list(self._labels_due.values()) + list(self._tabs_due.values())
-                with one_wake([s.client for s in ready + settled if not s.closed]):  # one wake of viser's loop for all
-                    for s in ready:
-                        if not s.closed:
-                            s.run_throttled()
-                    for s in settled:
-                        if not s.closed:
-                            s.layout_labels()
-                for s in unreported:
-                    if not s.closed and s.shown_tab is None:
-                        s.make_every_tab()
-                if not left and not deadlines:
-                    break
-                wait = min([s.last_throttled + THROTTLE_S for s in left] + deadlines) - time.monotonic()
+            while (wait := self._refresh_due()) is not None:
                 if wait > 0:
                     # until the nearest deadline, or sooner when new work comes (shutdown sets it too)
                     self._due_wake.wait(wait)
                     self._due_wake.clear()
                     if self._stop.is_set():
                         return
+
+    def _refresh_due(self) -> float | None:
+        """One pass of the refresher thread over the tabs that wait: returns the seconds until the
+        next deadline, None when no tab waits.  A method of its own, so that the tabs it handled are
+        not held by the thread's local variables while it waits (a departed tab's whole Session was
+        kept until the next deadline, up to UNREPORTED_TABS_S)."""
+        now = time.monotonic()
+        with self.lock:
+            waiting = list(self._due)
+            ready = [s for s in waiting if s.closed or now - s.last_throttled >= THROTTLE_S]
+            for s in ready:
+                del self._due[s]
+            left = [s for s in waiting if s not in ready]
+            settled = [s for s, deadline in self._labels_due.items() if s.closed or deadline <= now]
+            for s in settled:
+                del self._labels_due[s]
+            unreported = [s for s, deadline in self._tabs_due.items() if s.closed or deadline <= now]
+            for s in unreported:
+                del self._tabs_due[s]
+            deadlines = list(self._labels_due.values()) + list(self._tabs_due.values())
+        with one_wake([s.client for s in ready + settled if not s.closed]):  # one wake of viser's loop for all
+            for s in ready:
+                if not s.closed:
+                    s.run_throttled()
+            for s in settled:
+                if not s.closed:
+                    s.layout_labels()
+        for s in unreported:
+            if not s.closed and s.shown_tab is None:
+                s.make_every_tab()
+        if not left and not deadlines:
+            return None
+        return min([s.last_throttled + THROTTLE_S for s in left] + deadlines) - time.monotonic()
 
     # ------------------------------------------------------------------ presenter
     def try_presenter(self, session: Session, text: str, *, submitted: bool = False):
@@ -350,8 +363,9 @@ class App:
 
 
 def _release_memory() -> None:
-    """Give the memory of departed tabs back to the OS: glibc keeps freed heap pages otherwise, so
-    after a class of 60 tabs the server would stay at its peak RSS (tests/test_load.py)."""
+    """Collect the departed tabs (unfrozen) and hand the heap's free pages back to the OS (glibc
+    keeps them otherwise).  What Python's own allocator keeps in partly used arenas stays, and is
+    reused by the next class (tests/test_load.py)."""
     gc.unfreeze()
     gc.collect()
     _trim_heap()

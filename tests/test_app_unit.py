@@ -534,11 +534,14 @@ def test_hidden_overlays_are_made_when_first_shown_and_each_tab_has_its_own():
             _run(loop, first.wait_until(timeout=20, condition=lambda cl: wanted <= nodes(cl, "/zaxis")))
             s1.views["dh_convention"].set_choice("both")
             s1.views["ellipsoids"].show(velocity=True)
-            _run(loop, first.wait_until(timeout=20, condition=lambda cl: nodes(cl, "/views/dh_convention/frame0/frame6")
-                                        and nodes(cl, "/views/ellipsoids/frame0/velocity")))
-            shown = {m["name"]: m["visible"] for m in first.messages if m["type"] == "SetSceneNodeVisibilityMessage"}
-            assert all(shown.get(n) for n in wanted), wanted
-            assert shown.get("/views/ellipsoids/frame0/velocity") and shown.get("/views/dh_convention/frame0/frame6")
+            made_later = ("/views/dh_convention/frame0/frame6", "/views/ellipsoids/frame0/velocity")
+
+            def visible(cl) -> dict:  # a node's visibility may come a window after the node itself
+                return {m["name"]: m["visible"] for m in cl.messages if m["type"] == "SetSceneNodeVisibilityMessage"}
+
+            _run(loop, first.wait_until(timeout=20, condition=lambda cl: all(visible(cl).get(n) for n in made_later)))
+            assert all(nodes(first, n) for n in made_later)
+            assert all(visible(first).get(n) for n in wanted), wanted
             _run(loop, asyncio.sleep(0.5))
             assert not nodes(other, *lazy)  # the other tab showed none of them
 

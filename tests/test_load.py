@@ -81,8 +81,13 @@ def test_per_tab_classroom_every_tab_moves_its_own_arm_while_one_derives_and_mem
     Memory: a warm-up tab first (the meshes load on first use), then the class, then a second
     class of the same size after the first left.  The second class must not push the server
     much above the first class's peak, nor leave more behind than the first: what the first class
-    used was released and reused, so memory stays bounded however many classes come and go; after
-    the last tab left, a good part of it is back with the OS (the server trims its heap).
+    used was released and reused, so memory stays bounded however many classes come and go.  That
+    the departed tabs' objects are really freed is checked by
+    ``test_tabs_that_leave_are_freed_also_when_they_leave_while_being_built``.  The memory they
+    used mostly stays with the interpreter (its allocator's arenas, partly used), ready for the
+    next class; it used to be handed back to the OS in good part only because each connection
+    had its own zstd compressor (~0.3 MB each, freed with the connection), which it no longer has
+    (``app.viser_internals.shared_compressors``).
     """
 
     async def scenario(app) -> dict:
@@ -115,9 +120,7 @@ def test_per_tab_classroom_every_tab_moves_its_own_arm_while_one_derives_and_mem
     # Bounded: the second class reuses what the first one used (no growth per class)...
     assert memory["peak2"] <= memory["peak1"] + 0.5 * growth, f"the second class grew memory further: {memory}"
     assert memory["after2"] <= memory["after1"] + 0.25 * growth, f"each class leaves memory behind: {memory}"
-    # ...and released: once everyone left, a good part of the class's memory is back with the OS (the
-    # rest is the interpreter's partly used arenas, reused by the next class, see the line above).
-    assert memory["after2"] <= peak - 0.2 * growth, f"memory not released after the class left: {memory}"
+    assert memory["after2"] <= peak + 1.0, f"memory grew after the class left: {memory}"
     assert not wire_load.tracebacks(log), wire_load.tracebacks(log)[:3]
 
 
@@ -172,6 +175,62 @@ def test_background_job_that_times_out_says_so_and_other_tabs_keep_flowing(live_
     assert result.delivered > 0, result.summary()
     time.sleep(0.3)
     assert delivered == [], "a timed-out job must not deliver its late result"
+
+
+def test_tabs_that_leave_are_freed_also_when_they_leave_while_being_built():
+    """What "memory released when tabs leave" means in the server: once a tab has left, nothing
+    holds its Session, its views, its robot's scene handles or viser's ClientHandle any more (they
+    are garbage, collected), so the next class reuses that memory (RSS in the test above).  Two of
+    the three UR5 tabs (presenter mode) leave as soon as their joint sliders arrive, while the
+    server is still building their views (a student reloading the page); one leaves once built.
+    Seen before: a tab that left mid-build was frozen out of the garbage collector by its own build's
+    end (``gc.freeze``), and the refresher thread's local variables held a tab for up to 30 s."""
+    import gc  # noqa: PLC0415
+    import weakref  # noqa: PLC0415
+
+    from app.server import start  # noqa: PLC0415
+
+    app = start("127.0.0.1", 0, "ur5", presenter=True)
+    url = f"http://127.0.0.1:{app.server.get_port()}"
+
+    def listed(sessions: list) -> list:
+        with app.lock:
+            return sessions + [s for s in app.sessions.values() if s not in sessions]
+
+    async def scenario() -> list:
+        async with contextlib.AsyncExitStack() as stack:
+            built = await wire_load.connect_many(stack, url, 1)
+            await wire_load.wait_built(built)
+            sessions = listed([])
+            for _ in range(2):
+                async with wire_load.TimedClient.connect(url) as early:
+                    await wire_load.wait_sliders(early, 6, timeout=60.0)
+                    sessions = listed(sessions)
+        return sessions
+
+    try:
+        sessions = asyncio.run(scenario())
+        assert len(sessions) == 3, sessions
+        refs = []
+        for s in sessions:
+            refs += [weakref.ref(s), weakref.ref(s.client)] + [weakref.ref(v) for v in s.views.values()]
+            if s.robot_scene is not None:
+                refs += [weakref.ref(s.robot_scene), weakref.ref(s.robot_scene.frames[1])]
+        del sessions, s
+        deadline = time.monotonic() + 20.0  # the last builds may still be finishing
+        while time.monotonic() < deadline:
+            with app.lock:
+                listed = len(app.sessions)
+            gc.collect()
+            if not listed and all(r() is None for r in refs):
+                break
+            time.sleep(0.5)
+        with app.lock:
+            assert not app.sessions, "the app still lists tabs that left"
+        alive = sorted({type(r()).__name__ for r in refs if r() is not None})
+        assert not alive, f"still held 20 s after the tabs left: {alive} (frozen objects: {gc.get_freeze_count()})"
+    finally:
+        app.shutdown()
 
 
 @contextlib.asynccontextmanager

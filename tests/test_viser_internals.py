@@ -382,3 +382,32 @@ def test_connections_share_one_compressor_per_thread_and_every_tab_still_decodes
         asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
         loop.call_soon_threadsafe(loop.stop)
         thread.join(5)
+
+
+def test_set_node_pose_sends_only_the_part_of_the_pose_that_changed(server):
+    """A frame turned in place (a revolute joint with a_i = 0) gets one orientation message and no
+    position message; a move gets both; the handle reads the new pose either way."""
+    import numpy as np  # noqa: PLC0415
+
+    node = server.scene.add_frame("/pose_parts", show_axes=False, position=(0.1, 0.2, 0.3))
+    buffer = server.scene._websock_interface.get_message_buffer()
+
+    def sent_after(start: int) -> list[str]:
+        with buffer.buffer_lock:
+            return [type(m).__name__ for i, m in sorted(buffer.message_from_id.items())
+                    if i >= start and getattr(m, "name", None) == "/pose_parts"]
+
+    try:
+        turn = (np.cos(0.3), 0.0, 0.0, np.sin(0.3))
+        start = buffer.message_counter
+        assert viser_internals.set_node_pose(node, turn, (0.1, 0.2, 0.3))
+        assert sent_after(start) == ["SetOrientationMessage"]
+        start = buffer.message_counter
+        assert viser_internals.set_node_pose(node, turn, (0.4, 0.2, 0.3))
+        assert sent_after(start) == ["SetPositionMessage"]
+        start = buffer.message_counter
+        assert viser_internals.set_node_pose(node, (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        assert sorted(sent_after(start)) == ["SetOrientationMessage", "SetPositionMessage"]
+        assert node.wxyz.tolist() == [1.0, 0.0, 0.0, 0.0] and node.position.tolist() == [0.0, 0.0, 0.0]
+    finally:
+        node.remove()
