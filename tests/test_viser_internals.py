@@ -411,3 +411,57 @@ def test_set_node_pose_sends_only_the_part_of_the_pose_that_changed(server):
         assert node.wxyz.tolist() == [1.0, 0.0, 0.0, 0.0] and node.position.tolist() == [0.0, 0.0, 0.0]
     finally:
         node.remove()
+
+
+def test_behind_says_whether_a_tab_has_yet_to_take_what_was_queued_for_it(server):
+    """``behind(client)`` is True while a message queued for the tab waits (here: held in a message
+    group), False once viser's event loop has taken everything for sending, and False for a tab
+    whose connection has gone."""
+    import asyncio  # noqa: PLC0415
+    import contextlib  # noqa: PLC0415
+    import threading  # noqa: PLC0415
+    import time  # noqa: PLC0415
+    import warnings  # noqa: PLC0415
+
+    from tests.support.viser_wire import WireClient  # noqa: PLC0415
+
+    made = []
+    server.on_client_connect(lambda c: made.append((c, c.gui.add_slider("lag", min=0.0, max=10.0, step=1.0,
+                                                                          initial_value=0.0))))
+    loop = asyncio.new_event_loop()
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
+    stack = contextlib.AsyncExitStack()
+    url = f"http://127.0.0.1:{server.get_port()}"
+
+    def until(condition, timeout: float = 20.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not condition():
+            time.sleep(0.02)
+        return condition()
+
+    async def open_one():
+        wire = await stack.enter_async_context(WireClient.connect(url))
+        await wire.wait_until(lambda cl: "lag" in cl.labels("GuiSliderMessage"), timeout=30)
+        return wire
+
+    try:
+        wire = asyncio.run_coroutine_threadsafe(open_one(), loop).result(60)
+        tab, slider = made[-1]
+        assert until(lambda: not viser_internals.behind(tab)), "caught up after connecting"
+        with tab.atomic():
+            slider.value = 4.0
+            assert viser_internals.behind(tab)
+        assert until(lambda: not viser_internals.behind(tab))
+        uuid = wire.uuid_of("lag")
+        asyncio.run_coroutine_threadsafe(wire.wait_until(lambda cl: cl.value_of(uuid) == 4.0, timeout=30), loop).result(40)
+        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
+        assert until(lambda: tab.client_id not in server.get_clients())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            slider.value = 5.0  # queued on a closed connection: viser warns, nothing is sent
+        assert not viser_internals.behind(tab)
+    finally:
+        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
+        loop.call_soon_threadsafe(loop.stop)
+        thread.join(5)
