@@ -7,6 +7,11 @@ clearly whether the fast path is on:
 * :func:`set_node_pose` - a scene node's pose without viser's per-setter cast and ``np.allclose``
   (~30 us each, the bulk of a follower's update): writes ``handle._impl.wxyz/position`` and queues
   ``SetOrientationMessage`` / ``SetPositionMessage`` through ``_impl.api._queue_scene_message``.
+* :func:`show_gui_value` - a GUI input shows a value the server chose (a follower's joint slider
+  at the presenter's pose) without running the input's own update callbacks, which viser runs
+  for every assignment (the app's slider callback, guarded, only to return at once: ~15 % of the
+  presenter's broadcaster with 200 followers): writes ``handle._impl.value`` and queues
+  ``GuiUpdateMessage`` as viser's setter does.
 * :func:`add_shared_meshes` - a tab's meshes use the arrays made once for every tab (viser copies
   them twice per node: ~1.9 MB per UR5 tab): each is made with a one-triangle stand-in, then its
   ``_impl.props`` and its still-queued ``MeshMessage`` get the shared arrays.
@@ -54,11 +59,12 @@ import functools
 import importlib
 import logging
 import threading
+import time
 from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["FastPath", "add_shared_meshes", "behind", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters", "fast_prop_casts",
+__all__ = ["FastPath", "add_shared_meshes", "behind", "show_gui_value", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters", "fast_prop_casts",
            "fast_serialization", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped", "set_node_pose",
            "shared_compressors"]
 
@@ -96,6 +102,30 @@ def set_node_pose(handle, wxyz: tuple[float, ...], position: tuple[float, ...]) 
     if impl.position.tolist() != list(position):
         impl.position[:] = position
         queue(messages.SetPositionMessage(impl.name, position))
+    return True
+
+
+def show_gui_value(handle, value) -> bool:
+    """``handle.value = value`` for a value the server shows (not one the user chose): the same
+    message to the page and the same state in the handle as viser's setter, but the handle's
+    update callbacks are not run.  Returns True on the fast path, False when it fell back to
+    viser's setter (a button, or a viser laid out differently: the callbacks then run, and the
+    caller must ignore them as before)."""
+    impl = getattr(handle, "_impl", None)
+    interface = getattr(getattr(impl, "gui_api", None), "_websock_interface", None)
+    messages = _messages()
+    current = getattr(impl, "value", None)
+    if interface is None or messages is None or not hasattr(messages, "GuiUpdateMessage") \
+            or getattr(impl, "is_button", True) or not isinstance(current, (int, float, str)) or isinstance(current, bool) \
+            or not hasattr(impl, "update_timestamp") or not isinstance(getattr(impl, "uuid", None), str):
+        handle.value = value
+        return False
+    value = type(current)(value)
+    if value == current:
+        return True
+    interface.queue_message(messages.GuiUpdateMessage(impl.uuid, {"value": value}))
+    impl.value = value
+    impl.update_timestamp = time.time()
     return True
 
 

@@ -465,3 +465,36 @@ def test_behind_says_whether_a_tab_has_yet_to_take_what_was_queued_for_it(server
         asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
         loop.call_soon_threadsafe(loop.stop)
         thread.join(5)
+
+
+def test_show_gui_value_sends_the_value_like_viser_without_running_the_callbacks(server):
+    """``show_gui_value`` queues the same ``GuiUpdateMessage`` as ``handle.value = v`` and leaves the
+    handle reading ``v``, but the slider's own update callback does not run; an unchanged value
+    sends nothing; a button falls back to viser's setter."""
+    slider = server.gui.add_slider("shown", min=0.0, max=90.0, step=0.5, initial_value=10.0)
+    ran = []
+    slider.on_update(lambda event: ran.append(event.target.value))
+    buffer = server.gui._websock_interface.get_message_buffer()
+
+    def updates_after(start: int) -> list[dict]:
+        with buffer.buffer_lock:
+            return [m.updates for i, m in sorted(buffer.message_from_id.items())
+                    if i >= start and type(m).__name__ == "GuiUpdateMessage" and m.uuid == slider._impl.uuid]
+
+    try:
+        start = buffer.message_counter
+        slider.value = 20.0  # viser's own setter: one update, and the callback runs
+        theirs = updates_after(start)
+        assert ran == [20.0]
+        start = buffer.message_counter
+        assert viser_internals.show_gui_value(slider, 35)  # an int for a float slider: cast as viser does
+        mine = updates_after(start)
+        assert mine == [{"value": 35.0}] and type(mine[0]["value"]) is float and len(theirs) == 1
+        assert slider.value == 35.0 and ran == [20.0]
+        start = buffer.message_counter
+        assert viser_internals.show_gui_value(slider, 35.0)
+        assert updates_after(start) == []
+        button = server.gui.add_button("pressed")
+        assert not viser_internals.show_gui_value(button, True)
+    finally:
+        slider.remove()

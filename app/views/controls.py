@@ -23,6 +23,7 @@ from robots.singularity import readout
 
 from .. import page_scripts
 from ..session import ORDER, Pose, Session, limits
+from ..viser_internals import show_gui_value
 from . import View
 
 __all__ = ["ControlsView", "format_readout", "to_display", "from_display"]
@@ -141,12 +142,12 @@ class ControlsView(View):
         arm = pose.arm
         if session.origin is not self:
             values = pose.cached("slider_values", lambda: [to_display(arm, k, pose.q[k]) for k in range(arm.n)])
-            self._syncing = True
+            self._syncing = True  # viser's setter, when the fast path is off, runs our slider callback
             try:
                 for k, (s, v) in enumerate(zip(self.sliders, values)):
                     if self._shown[k] != v:
                         self._shown[k] = v
-                        s.value = v
+                        show_gui_value(s, v)
             finally:
                 self._syncing = False
         text = format_readout(pose)
