@@ -20,10 +20,12 @@ dropped, never the last one.  A follower whose connection has not yet taken what
 queued for it (:func:`app.viser_internals.behind`: viser's event loop has not come to it) is left
 out of the round and drawn again ``RETRY_S`` later with whatever pose is newest then: a pose queued
 behind another one would only replace it, and making it took the event loop's time (with 200
-followers the broadcaster held the interpreter as long as viser's sending did).  At most every ``THROTTLE_S`` (longer for a class so large that the pass
-would take more than a third of that: :meth:`Presenter.slow_interval`), and once after the last move,
-a slower pass runs the followers' other pose handlers (matrices, lessons, dynamics numbers).  A robot switch
-is applied to the followers at once, in the presenter's callback (rare; it builds scene trees).
+followers the broadcaster held the interpreter as long as viser's sending did).
+
+At most every ``THROTTLE_S`` (longer for a class so large that the pass would take more than a
+third of that: :meth:`Presenter.slow_interval`), and once after the last move, a slower pass runs
+the followers' other pose handlers (matrices, lessons, dynamics numbers).  A robot switch is
+applied to the followers at once, in the presenter's callback (rare; it builds scene trees).
 """
 
 from __future__ import annotations

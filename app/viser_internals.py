@@ -64,9 +64,9 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["FastPath", "add_shared_meshes", "behind", "show_gui_value", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters", "fast_prop_casts",
-           "fast_serialization", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped", "set_node_pose",
-           "shared_compressors"]
+__all__ = ["FastPath", "add_shared_meshes", "behind", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters",
+           "fast_prop_casts", "fast_serialization", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped",
+           "set_node_pose", "shared_compressors", "show_gui_value"]
 
 log = logging.getLogger("app")
 
