@@ -19,6 +19,26 @@ def server():
     s.stop()
 
 
+@pytest.fixture
+def wire_loop(server):
+    """An asyncio loop in a thread for wire clients of ``server``: ``(loop, stack, url)``; the
+    clients entered into ``stack`` are closed and the loop stopped after the test."""
+    import asyncio  # noqa: PLC0415
+    import contextlib  # noqa: PLC0415
+    import threading  # noqa: PLC0415
+
+    loop = asyncio.new_event_loop()
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
+    stack = contextlib.AsyncExitStack()
+    try:
+        yield loop, stack, f"http://127.0.0.1:{server.get_port()}"
+    finally:
+        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
+        loop.call_soon_threadsafe(loop.stop)
+        thread.join(5)
+
+
 def test_self_test_reports_fast_path_on(server):
     result = viser_internals.self_test(server)
     assert result.on, result
@@ -46,12 +66,10 @@ def test_prop_hints_are_typing_get_type_hints_evaluated_once_per_class(server):
 
 
 
-def test_one_wake_holds_every_tabs_messages_and_delivers_them_all_at_the_end(server):
+def test_one_wake_holds_every_tabs_messages_and_delivers_them_all_at_the_end(server, wire_loop):
     """Messages queued inside ``one_wake`` for several tabs wait (like ``client.atomic()``) and all
     arrive once it ends; nested ``client.atomic()`` blocks inside are fine."""
     import asyncio  # noqa: PLC0415
-    import contextlib  # noqa: PLC0415
-    import threading  # noqa: PLC0415
     import time  # noqa: PLC0415
 
     from tests.support.viser_wire import WireClient  # noqa: PLC0415
@@ -59,11 +77,7 @@ def test_one_wake_holds_every_tabs_messages_and_delivers_them_all_at_the_end(ser
     made = []
     server.on_client_connect(lambda c: made.append((c, c.gui.add_slider("held", min=0.0, max=10.0, step=1.0,
                                                                           initial_value=0.0))))
-    loop = asyncio.new_event_loop()
-    thread = threading.Thread(target=loop.run_forever, daemon=True)
-    thread.start()
-    stack = contextlib.AsyncExitStack()
-    url = f"http://127.0.0.1:{server.get_port()}"
+    loop, stack, url = wire_loop
 
     async def open_two():
         clients = [await stack.enter_async_context(WireClient.connect(url)) for _ in range(2)]
@@ -71,35 +85,30 @@ def test_one_wake_holds_every_tabs_messages_and_delivers_them_all_at_the_end(ser
             await c.wait_until(lambda cl: "held" in cl.labels("GuiSliderMessage"), timeout=30)
         return clients
 
-    try:
-        wire = asyncio.run_coroutine_threadsafe(open_two(), loop).result(60)
-        tabs = [c for c, _ in made]
-        sliders = [s for _, s in made]
-        uuids = [w.uuid_of("held") for w in wire]
+    wire = asyncio.run_coroutine_threadsafe(open_two(), loop).result(60)
+    tabs = [c for c, _ in made]
+    sliders = [s for _, s in made]
+    uuids = [w.uuid_of("held") for w in wire]
 
-        def values():
-            return [w.value_of(u) for w, u in zip(wire, uuids)]
+    def values():
+        return [w.value_of(u) for w, u in zip(wire, uuids)]
 
-        with viser_internals.one_wake(tabs):
-            for tab, s in zip(tabs, sliders):
-                with tab.atomic():
-                    s.value = 7.0
-            time.sleep(0.3)  # viser's window is 1/60 s: anything not held would have gone out by now
-            held = values()
-        assert held == [0.0, 0.0], held
-        for w, u in zip(wire, uuids):
-            asyncio.run_coroutine_threadsafe(w.wait_until(lambda cl, u=u: cl.value_of(u) == 7.0, timeout=30),
-                                             loop).result(40)
-        assert values() == [7.0, 7.0]
-        # the tabs' own message groups work as before afterwards
-        with tabs[0].atomic():
-            sliders[0].value = 3.0
-        asyncio.run_coroutine_threadsafe(wire[0].wait_until(lambda cl: cl.value_of(uuids[0]) == 3.0, timeout=30),
+    with viser_internals.one_wake(tabs):
+        for tab, s in zip(tabs, sliders):
+            with tab.atomic():
+                s.value = 7.0
+        time.sleep(0.3)  # viser's window is 1/60 s: anything not held would have gone out by now
+        held = values()
+    assert held == [0.0, 0.0], held
+    for w, u in zip(wire, uuids):
+        asyncio.run_coroutine_threadsafe(w.wait_until(lambda cl, u=u: cl.value_of(u) == 7.0, timeout=30),
                                          loop).result(40)
-    finally:
-        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
-        loop.call_soon_threadsafe(loop.stop)
-        thread.join(5)
+    assert values() == [7.0, 7.0]
+    # the tabs' own message groups work as before afterwards
+    with tabs[0].atomic():
+        sliders[0].value = 3.0
+    asyncio.run_coroutine_threadsafe(wire[0].wait_until(lambda cl: cl.value_of(uuids[0]) == 3.0, timeout=30),
+                                     loop).result(40)
 
 
 def test_one_wake_falls_back_to_each_clients_own_message_group():
@@ -273,14 +282,12 @@ def test_gui_ids_are_unique_and_shaped_like_uuids(server):
         slider.remove()
 
 
-def test_shared_meshes_arrive_whole_and_every_tab_points_at_the_one_copy(server, monkeypatch):
+def test_shared_meshes_arrive_whole_and_every_tab_points_at_the_one_copy(server, monkeypatch, wire_loop):
     """Two tabs get a mesh through ``add_shared_meshes``: each browser receives the real vertices
     and faces (not the one-triangle stand-in the node is made with), and both tabs' handles hold the
     very arrays made once."""
     import asyncio  # noqa: PLC0415
-    import contextlib  # noqa: PLC0415
     import functools  # noqa: PLC0415
-    import threading  # noqa: PLC0415
 
     import numpy as np  # noqa: PLC0415
 
@@ -294,11 +301,7 @@ def test_shared_meshes_arrive_whole_and_every_tab_points_at_the_one_copy(server,
     handles = []
     server.on_client_connect(lambda c: handles.extend(viser_internals.add_shared_meshes(
         c.scene, [("/shared/part", vertices, faces, {"color": (10, 200, 10), "position": (0.0, 0.0, 0.5)})])))
-    loop = asyncio.new_event_loop()
-    thread = threading.Thread(target=loop.run_forever, daemon=True)
-    thread.start()
-    stack = contextlib.AsyncExitStack()
-    url = f"http://127.0.0.1:{server.get_port()}"
+    loop, stack, url = wire_loop
 
     def mesh_of(client):
         found = [m for m in client.messages if m.get("type") == "MeshMessage" and m.get("name") == "/shared/part"]
@@ -310,28 +313,23 @@ def test_shared_meshes_arrive_whole_and_every_tab_points_at_the_one_copy(server,
             await c.wait_until(lambda cl: mesh_of(cl) is not None, timeout=30)
         return clients
 
-    try:
-        wire = asyncio.run_coroutine_threadsafe(open_two(), loop).result(60)
-        for c in wire:
-            props = mesh_of(c)["props"]
-            assert np.array_equal(np.asarray(props["vertices"]).reshape(-1, 3), vertices)
-            assert np.array_equal(np.asarray(props["faces"]).reshape(-1, 3), faces)
-            assert not any(m.get("name") == "/shared/part" and m.get("type") != "MeshMessage"
-                           and "vertices" in m.get("updates", {}) for m in c.messages)  # no second send
-        assert len(handles) == 2
-        for h in handles:
-            assert h._impl.props.vertices is vertices and h._impl.props.faces is faces
-    finally:
-        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
-        loop.call_soon_threadsafe(loop.stop)
+    wire = asyncio.run_coroutine_threadsafe(open_two(), loop).result(60)
+    for c in wire:
+        props = mesh_of(c)["props"]
+        assert np.array_equal(np.asarray(props["vertices"]).reshape(-1, 3), vertices)
+        assert np.array_equal(np.asarray(props["faces"]).reshape(-1, 3), faces)
+        assert not any(m.get("name") == "/shared/part" and m.get("type") != "MeshMessage"
+                       and "vertices" in m.get("updates", {}) for m in c.messages)  # no second send
+    assert len(handles) == 2
+    for h in handles:
+        assert h._impl.props.vertices is vertices and h._impl.props.faces is faces
 
 
-def test_connections_share_one_compressor_per_thread_and_every_tab_still_decodes_its_own(server):
+def test_connections_share_one_compressor_per_thread_and_every_tab_still_decodes_its_own(server, wire_loop):
     """With ``shared_compressors`` viser's connections (all in its event-loop thread) compress with
     one zstd compressor: two tabs each get a large, different HTML block whole (decoded by the
     test's own wire client), and a compressor asked for from another thread is another one."""
     import asyncio  # noqa: PLC0415
-    import contextlib  # noqa: PLC0415
     import random  # noqa: PLC0415
     import threading  # noqa: PLC0415
 
@@ -358,11 +356,7 @@ def test_connections_share_one_compressor_per_thread_and_every_tab_still_decodes
         client.gui.add_html(texts[len(served) - 1])
 
     server.on_client_connect(build)
-    loop = asyncio.new_event_loop()
-    thread = threading.Thread(target=loop.run_forever, daemon=True)
-    thread.start()
-    stack = contextlib.AsyncExitStack()
-    url = f"http://127.0.0.1:{server.get_port()}"
+    loop, stack, url = wire_loop
 
     def html_of(client):
         found = [m["props"]["content"] for m in client.messages if m.get("type") == "GuiHtmlMessage"]
@@ -375,13 +369,8 @@ def test_connections_share_one_compressor_per_thread_and_every_tab_still_decodes
             await clients[-1].wait_until(lambda cl: html_of(cl) is not None, timeout=30)
         return clients
 
-    try:
-        wire = asyncio.run_coroutine_threadsafe(open_two(), loop).result(60)
-        assert [html_of(c) for c in wire] == texts
-    finally:
-        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
-        loop.call_soon_threadsafe(loop.stop)
-        thread.join(5)
+    wire = asyncio.run_coroutine_threadsafe(open_two(), loop).result(60)
+    assert [html_of(c) for c in wire] == texts
 
 
 def test_set_node_pose_sends_only_the_part_of_the_pose_that_changed(server):
@@ -413,13 +402,11 @@ def test_set_node_pose_sends_only_the_part_of_the_pose_that_changed(server):
         node.remove()
 
 
-def test_behind_says_whether_a_tab_has_yet_to_take_what_was_queued_for_it(server):
+def test_behind_says_whether_a_tab_has_yet_to_take_what_was_queued_for_it(server, wire_loop):
     """``behind(client)`` is True while a message queued for the tab waits (here: held in a message
     group), False once viser's event loop has taken everything for sending, and False for a tab
     whose connection has gone."""
     import asyncio  # noqa: PLC0415
-    import contextlib  # noqa: PLC0415
-    import threading  # noqa: PLC0415
     import time  # noqa: PLC0415
     import warnings  # noqa: PLC0415
 
@@ -428,11 +415,7 @@ def test_behind_says_whether_a_tab_has_yet_to_take_what_was_queued_for_it(server
     made = []
     server.on_client_connect(lambda c: made.append((c, c.gui.add_slider("lag", min=0.0, max=10.0, step=1.0,
                                                                           initial_value=0.0))))
-    loop = asyncio.new_event_loop()
-    thread = threading.Thread(target=loop.run_forever, daemon=True)
-    thread.start()
-    stack = contextlib.AsyncExitStack()
-    url = f"http://127.0.0.1:{server.get_port()}"
+    loop, stack, url = wire_loop
 
     def until(condition, timeout: float = 20.0) -> bool:
         deadline = time.monotonic() + timeout
@@ -445,26 +428,21 @@ def test_behind_says_whether_a_tab_has_yet_to_take_what_was_queued_for_it(server
         await wire.wait_until(lambda cl: "lag" in cl.labels("GuiSliderMessage"), timeout=30)
         return wire
 
-    try:
-        wire = asyncio.run_coroutine_threadsafe(open_one(), loop).result(60)
-        tab, slider = made[-1]
-        assert until(lambda: not viser_internals.behind(tab)), "caught up after connecting"
-        with tab.atomic():
-            slider.value = 4.0
-            assert viser_internals.behind(tab)
-        assert until(lambda: not viser_internals.behind(tab))
-        uuid = wire.uuid_of("lag")
-        asyncio.run_coroutine_threadsafe(wire.wait_until(lambda cl: cl.value_of(uuid) == 4.0, timeout=30), loop).result(40)
-        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
-        assert until(lambda: tab.client_id not in server.get_clients())
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            slider.value = 5.0  # queued on a closed connection: viser warns, nothing is sent
-        assert not viser_internals.behind(tab)
-    finally:
-        asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
-        loop.call_soon_threadsafe(loop.stop)
-        thread.join(5)
+    wire = asyncio.run_coroutine_threadsafe(open_one(), loop).result(60)
+    tab, slider = made[-1]
+    assert until(lambda: not viser_internals.behind(tab)), "caught up after connecting"
+    with tab.atomic():
+        slider.value = 4.0
+        assert viser_internals.behind(tab)
+    assert until(lambda: not viser_internals.behind(tab))
+    uuid = wire.uuid_of("lag")
+    asyncio.run_coroutine_threadsafe(wire.wait_until(lambda cl: cl.value_of(uuid) == 4.0, timeout=30), loop).result(40)
+    asyncio.run_coroutine_threadsafe(stack.aclose(), loop).result(30)
+    assert until(lambda: tab.client_id not in server.get_clients())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        slider.value = 5.0  # queued on a closed connection: viser warns, nothing is sent
+    assert not viser_internals.behind(tab)
 
 
 def test_show_gui_value_sends_the_value_like_viser_without_running_the_callbacks(server):
