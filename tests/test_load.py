@@ -220,9 +220,9 @@ def test_tabs_that_leave_are_freed_also_when_they_leave_while_being_built():
         deadline = time.monotonic() + 20.0  # the last builds may still be finishing
         while time.monotonic() < deadline:
             with app.lock:
-                listed = len(app.sessions)
+                still_listed = len(app.sessions)
             gc.collect()
-            if not listed and all(r() is None for r in refs):
+            if not still_listed and all(r() is None for r in refs):
                 break
             time.sleep(0.5)
         with app.lock:
