@@ -628,8 +628,9 @@ def self_test(server) -> FastPath:
                       compressors)
     if result.on:
         log.info("viser %s: fast path on (node poses, shared meshes, stop check, type hints per class, one wake "
-                 "per broadcast, followers behind skipped, scene nodes by name, pose setters without np.allclose, property casts, plain fields "
-                 "serialized at once, GUI ids without a system call, one zstd compressor per thread)",
+                 "per broadcast, followers behind skipped, scene nodes by name, pose setters without np.allclose, "
+                 "property casts, plain fields serialized at once, GUI ids without a system call, one zstd "
+                 "compressor per thread)",
                  viser.__version__)
     else:
         off = [name for name, ok in (("node poses via _queue_scene_message", poses),
