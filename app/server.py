@@ -54,6 +54,12 @@ __all__ = ["App", "PortInUse", "check_port", "start"]
 
 log = logging.getLogger("app")
 
+BUILD_SLOTS = 2
+"""Tabs built at the same time.  viser runs every connect callback in its pool of 32 threads; with a
+class connecting at once, 32 builds then share one GIL with the event loop that sends them.  Two at a
+time, 60 UR5 tabs connecting together (benchmarks/bench_classroom.py): all built in 2.4 s instead of
+2.7 s, 39 ms of server CPU per tab instead of 45 (one at a time: 2.3 s, 38 ms, but one slow build
+would hold up the whole class)."""
 WARM_UP_JOIN_S = 20.0
 """How long ``App.shutdown`` waits for the start-up warm-up to finish its current step."""
 
@@ -95,6 +101,8 @@ class App:
     _tabs_due: dict = field(default_factory=dict)
     """Session -> deadline: a tab whose page has not said which notebook tab it shows by then gets every
     waiting notebook tab made (``UNREPORTED_TABS_S``)."""
+    _build_slots: threading.BoundedSemaphore = field(default_factory=lambda: threading.BoundedSemaphore(BUILD_SLOTS))
+    """Held while a tab is built (``BUILD_SLOTS`` at a time)."""
     _trim_timer: threading.Timer | None = None
     _gate: "PresenterGate | None" = None
     warm_up: threading.Thread | None = None
@@ -176,6 +184,10 @@ class App:
 
     # ------------------------------------------------------------------ sessions
     def _on_connect(self, client: "viser.ClientHandle") -> None:
+        with self._build_slots:
+            self._build_tab(client)
+
+    def _build_tab(self, client: "viser.ClientHandle") -> None:
         session = Session(self, client)
         if not self.sessions:
             self.workers.warm_up()  # the first symbolic derivation should not wait for sympy's import
@@ -188,6 +200,12 @@ class App:
             with session.lock:
                 with self.lock:
                     self.sessions[client.client_id] = session
+                    if client.client_id not in self.server.get_clients():
+                        # It left while it waited for a build slot, and its departure found nothing
+                        # to take out (viser unlists a client before it calls _on_disconnect).
+                        del self.sessions[client.client_id]
+                        session.close()
+                        return
                 robot, q = self.presenter_state.snapshot() if self.presenter_state else (self.initial_robot, None)
                 with one_wake([client]):
                     session.set_follower(self.presenter_mode)
@@ -510,8 +528,8 @@ def start(host: str = "127.0.0.1", port: int = 8080, robot: str = "ur5", *, pres
 
 
 def _warm_up(arm: robots.Robot, with_course: bool, stop: threading.Event) -> None:
-    """Load the first robot's meshes, the sympy printing and (without a course folder, which loads its
-    own) the built-in lessons, and measure the simulator's speed, in the background after start-up,
+    """Load the first robot's meshes, the view modules, the sympy printing and (without a course folder,
+    which loads its own) the built-in lessons, and measure the simulator's speed, in the background after start-up,
     so the first tabs do not wait for them (seconds on a busy machine) nor compute them each.
 
     It checks ``stop`` between steps, and ``App.shutdown`` waits for it: a thread still importing an
@@ -534,7 +552,17 @@ def _warm_up(arm: robots.Robot, with_course: bool, stop: threading.Event) -> Non
 
         measured_realtime_factor(arm)  # while the machine is quiet, before the class connects
 
-    steps = [lambda: mesh_arrays(arm), math_printing] + ([] if with_course else [lessons]) + [simulator_speed]
+    def view_modules():
+        for spec in VIEWS:  # the Derivation view's module derives the three 2R drives (~1 s of CPU)
+            if stop.is_set():
+                return
+            try:
+                load_view(spec)
+            except Exception:  # noqa: BLE001 - the tab shows the failure in a tab of its own
+                log.debug("view %s does not import", spec, exc_info=True)
+
+    steps = [lambda: mesh_arrays(arm), view_modules, math_printing] + ([] if with_course else [lessons]) \
+        + [simulator_speed]
     try:
         for step in steps:
             if stop.is_set():

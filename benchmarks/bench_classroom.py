@@ -41,12 +41,6 @@ FOLLOWERS = int(os.environ.get("DH_BENCH_FOLLOWERS", "200"))
 TABS = int(os.environ.get("DH_BENCH_TABS", "120"))
 
 
-def _cpu_s(pid: int) -> float:
-    """User + system CPU seconds of process ``pid`` so far (Linux ``/proc``)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def _presenter_run(module: str, followers: int = CLIENTS, *, batch: int = 10) -> dict:
     from tests.support import wire_load  # noqa: PLC0415
     from tests.support.app_process import running_app  # noqa: PLC0415
@@ -55,21 +49,21 @@ def _presenter_run(module: str, followers: int = CLIENTS, *, batch: int = 10) ->
         pid = app.process.pid
         idle = await wire_load.warm_rss_mb(app, settle_s=3.0, timeout=120.0)
         async with contextlib.AsyncExitStack() as stack:
-            t0, cpu0 = time.perf_counter(), _cpu_s(pid)
+            t0, cpu0 = time.perf_counter(), wire_load.cpu_s(pid)
             clients = await wire_load.connect_many(stack, app.url, followers + 1, batch=batch)
-            connect_s, connect_cpu_s = time.perf_counter() - t0, _cpu_s(pid) - cpu0
+            connect_s, connect_cpu_s = time.perf_counter() - t0, wire_load.cpu_s(pid) - cpu0
             # ... and every tab's whole build (its views, their scene nodes, the labels sent again at
             # the tab report), not just the joint sliders, which come early in the app's build
             built_s = await wire_load.wait_built(clients, quiet_s=0.5) - t0
-            built_cpu_s = _cpu_s(pid) - cpu0
+            built_cpu_s = wire_load.cpu_s(pid) - cpu0
             await asyncio.sleep(3.0)  # the server trims its heap 2 s after the last tab came
             full = wire_load.rss_mb(pid)
-            cpu0 = _cpu_s(pid)
+            cpu0 = wire_load.cpu_s(pid)
             result = await wire_load.presenter_classroom(app.url, app.token, clients=clients, rate_hz=30.0,
                                                          updates=UPDATES, settle_s=60.0)
         return {"result": result, "connect_s": connect_s, "per_tab_mb": (full - idle) / (followers + 1),
                 "connect_cpu_per_tab_s": connect_cpu_s / (followers + 1), "built_s": built_s,
-                "built_cpu_per_tab_s": built_cpu_s / (followers + 1), "run_cpu_s": _cpu_s(pid) - cpu0}
+                "built_cpu_per_tab_s": built_cpu_s / (followers + 1), "run_cpu_s": wire_load.cpu_s(pid) - cpu0}
 
     with running_app(presenter=True, module=module, timeout=120.0) as app:
         return asyncio.run(scenario(app))

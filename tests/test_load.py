@@ -233,6 +233,40 @@ def test_tabs_that_leave_are_freed_also_when_they_leave_while_being_built():
         app.shutdown()
 
 
+def test_a_tab_that_leaves_while_it_waits_for_a_build_slot_is_never_listed():
+    """Tabs are built ``BUILD_SLOTS`` at a time; a tab that leaves while it waits for its turn has
+    already had its departure (viser unlists it first), so its build must not list it after."""
+    from app.server import BUILD_SLOTS, start  # noqa: PLC0415
+
+    app = start("127.0.0.1", 0, "planar2r")
+    url = f"http://127.0.0.1:{app.server.get_port()}"
+
+    async def until(predicate, what: str) -> None:
+        deadline = time.monotonic() + 10.0
+        while not predicate():
+            assert time.monotonic() < deadline, what
+            await asyncio.sleep(0.05)
+
+    async def scenario() -> None:
+        async with wire_load.TimedClient.connect(url):
+            await until(lambda: len(app.server.get_clients()) == 1, "viser never listed the tab")
+        await until(lambda: not app.server.get_clients(), "viser never unlisted the tab")
+
+    try:
+        for _ in range(BUILD_SLOTS):  # every slot taken, as by a class being built
+            app._build_slots.acquire()
+        try:
+            asyncio.run(scenario())
+        finally:
+            for _ in range(BUILD_SLOTS):
+                app._build_slots.release()
+        time.sleep(1.0)  # its build now has its slot
+        with app.lock:
+            assert not app.sessions, "a tab that left before its build is listed"
+    finally:
+        app.shutdown()
+
+
 @contextlib.asynccontextmanager
 async def _two_tabs(app, url: str):
     """Two connected planar-2R tabs: (the first one's wire client, its Session, the other wire client)."""

@@ -22,6 +22,7 @@ import asyncio
 import contextlib
 import dataclasses
 import math
+import os
 import statistics
 import time
 from pathlib import Path
@@ -33,15 +34,17 @@ __all__ = [
     "ClassroomResult",
     "TimedClient",
     "connect_many",
+    "cpu_s",
     "wait_built",
     "per_tab_classroom",
     "percentile",
     "presenter_classroom",
     "rss_mb",
     "warm_rss_mb",
-    "slider_by_prefix",
+        "slider_by_prefix",
     "wait_sliders",
     "tracebacks",
+    "wait_quiet",
 ]
 
 
@@ -110,11 +113,31 @@ async def wait_sliders(client: WireClient, count: int, *, timeout: float = 30.0)
     await client.wait_until(lambda c: len(c.elements("GuiSliderMessage")) >= count, timeout=timeout)
 
 
+def cpu_s(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` so far (Linux ``/proc``)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+async def wait_quiet(pid: int, *, below_s: float = 0.05, every_s: float = 0.5, timeout: float = 60.0) -> bool:
+    """Wait until process ``pid`` used less than ``below_s`` CPU seconds in ``every_s`` (its start-up
+    warm-up done, say); False if it was still busy after ``timeout`` seconds."""
+    deadline = time.perf_counter() + timeout
+    while time.perf_counter() < deadline:
+        before = cpu_s(pid)
+        await asyncio.sleep(every_s)
+        if cpu_s(pid) - before < below_s:
+            return True
+    return False
+
+
 async def warm_rss_mb(app, *, sliders: int = 6, settle_s: float = 1.0, timeout: float = 60.0) -> float:
     """The server's RSS (MB) with no tab connected but everything loaded: one tab connects (the
-    meshes and views load on first use), leaves, and ``settle_s`` later the RSS is read."""
+    meshes and views load on first use), leaves, the server's CPU goes quiet (its start-up warm-up
+    done, as before a class arrives), and ``settle_s`` later the RSS is read."""
     async with TimedClient.connect(app.url) as warm:
         await wait_sliders(warm, sliders, timeout=timeout)
+    await wait_quiet(app.process.pid, timeout=timeout)
     await asyncio.sleep(settle_s)
     return rss_mb(app.process.pid)
 
