@@ -165,10 +165,13 @@ def label_spots(scene) -> list[tuple[object, LabelSpot]]:
     nodes = scene_nodes(scene)
     if not nodes:
         return []
-    poses: dict[str, tuple | None] = {"": (np.eye(3), np.zeros(3))}
+    # (unit quaternion wxyz, translation) of each node in the world, in plain floats: a UR5 tab has
+    # ~60 nodes and is laid out again whenever its arm comes to rest (numpy's 3x3 products per node
+    # were most of the refresher thread's time with 120 tabs moving).
+    poses: dict[str, tuple | None] = {"": ((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))}
 
     def world(path: str):
-        """(R, t) of node ``path`` in the world, or None when it or an ancestor is hidden."""
+        """(wxyz, t) of node ``path`` in the world, or None when it or an ancestor is hidden."""
         if path in poses:
             return poses[path]
         parent = world(path.rsplit("/", 1)[0])
@@ -178,8 +181,8 @@ def label_spots(scene) -> list[tuple[object, LabelSpot]]:
         elif handle is None:
             out = parent
         else:
-            R, t = parent
-            out = (R @ quat_matrix(handle.wxyz), R @ np.asarray(handle.position, dtype=float) + t)
+            q, t = parent
+            out = (_quat_product(q, _unit(handle.wxyz)), _add(t, _rotate(q, handle.position)))
         poses[path] = out
         return out
 
@@ -190,14 +193,40 @@ def label_spots(scene) -> list[tuple[object, LabelSpot]]:
         parent = world(name.rsplit("/", 1)[0])
         if parent is None:
             continue
-        R, t = parent
-        point = R @ np.asarray(handle.position, dtype=float) + t
+        q, t = parent
+        point = _add(t, _rotate(q, handle.position))
         leaf = name.rsplit("/", 1)[-1]
         rank = (0 if leaf in ("label", "label" + _REDRAWN) else 1) if name.startswith("/robots/") else 2
-        found.append((rank, name, handle, LabelSpot(handle.text, tuple(float(x) for x in point), handle.anchor,
-                                                    float(handle.font_screen_scale))))
+        found.append((rank, name, handle, LabelSpot(handle.text, point, handle.anchor, float(handle.font_screen_scale))))
     found.sort(key=lambda item: item[:2])
     return [(handle, spot) for _, _, handle, spot in found]
+
+
+def _unit(wxyz) -> tuple[float, float, float, float]:
+    """A node's quaternion (w, x, y, z), normalised (as :func:`quat_matrix` does)."""
+    w, x, y, z = (float(v) for v in wxyz)
+    n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
+    return w / n, x / n, y / n, z / n
+
+
+def _quat_product(a, b) -> tuple[float, float, float, float]:
+    """Hamilton product a b of two quaternions (w, x, y, z): the rotation b, then a."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+def _rotate(q, v) -> tuple[float, float, float]:
+    """Vector ``v`` (3,) turned by the unit quaternion ``q`` (w, x, y, z): v + 2 u x (u x v + w v)."""
+    w, x, y, z = q
+    vx, vy, vz = (float(c) for c in v)
+    cx, cy, cz = y * vz - z * vy + w * vx, z * vx - x * vz + w * vy, x * vy - y * vx + w * vz
+    return vx + 2.0 * (y * cz - z * cy), vy + 2.0 * (z * cx - x * cz), vz + 2.0 * (x * cy - y * cx)
+
+
+def _add(a, b) -> tuple[float, float, float]:
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2]
 
 
 def frame_path(prefix: str, i: int) -> str:

@@ -25,6 +25,7 @@ import gc
 import importlib
 import importlib.util
 import logging
+import math
 import socket
 import threading
 import time
@@ -98,6 +99,8 @@ class App:
     _due_wake: threading.Event = field(default_factory=threading.Event)
     _labels_due: dict = field(default_factory=dict)
     """Session -> deadline (``time.monotonic()``): tabs whose 3D labels wait to be laid out (``labels_due``)."""
+    _refresher_wakes_at: float = math.inf
+    """When the refresher thread's next pass is due (``time.monotonic()``; inf: it waits for work)."""
     _tabs_due: dict = field(default_factory=dict)
     """Session -> deadline: a tab whose page has not said which notebook tab it shows by then gets every
     waiting notebook tab made (``UNREPORTED_TABS_S``)."""
@@ -290,15 +293,19 @@ class App:
         """A tab moved within THROTTLE_S of its last throttled run: run them later, once."""
         with self.lock:
             self._due[session] = None
-        self._due_wake.set()
+            wake = session.last_throttled + THROTTLE_S < self._refresher_wakes_at
+        if wake:
+            self._due_wake.set()
 
     def labels_due(self, session: Session) -> None:
         """The arm or the camera of ``session`` moved: lay its 3D labels out (``Session.layout_labels``,
         ~1.5 ms for the UR5) once both have been still for LABEL_SETTLE_S; not on every update of a
         drag, nor for every follower on every move of the presenter."""
         with self.lock:
-            self._labels_due[session] = time.monotonic() + LABEL_SETTLE_S
-        self._due_wake.set()
+            deadline = self._labels_due[session] = time.monotonic() + LABEL_SETTLE_S
+            wake = deadline < self._refresher_wakes_at
+        if wake:
+            self._due_wake.set()
 
     def _throttle_loop(self) -> None:
         """The refresher thread: runs each waiting tab's throttled handlers THROTTLE_S after their
@@ -324,18 +331,17 @@ class App:
         kept until the next deadline, up to UNREPORTED_TABS_S)."""
         now = time.monotonic()
         with self.lock:
+            self._refresher_wakes_at = -math.inf  # during the pass every new request wakes it again
             waiting = list(self._due)
             ready = [s for s in waiting if s.closed or now - s.last_throttled >= THROTTLE_S]
             for s in ready:
                 del self._due[s]
-            left = [s for s in waiting if s not in ready]
             settled = [s for s, deadline in self._labels_due.items() if s.closed or deadline <= now]
             for s in settled:
                 del self._labels_due[s]
             unreported = [s for s, deadline in self._tabs_due.items() if s.closed or deadline <= now]
             for s in unreported:
                 del self._tabs_due[s]
-            deadlines = list(self._labels_due.values()) + list(self._tabs_due.values())
         with one_wake([s.client for s in ready + settled if not s.closed]):  # one wake of viser's loop for all
             for s in ready:
                 if not s.closed:
@@ -346,9 +352,13 @@ class App:
         for s in unreported:
             if not s.closed and s.shown_tab is None:
                 s.make_every_tab()
-        if not left and not deadlines:
-            return None
-        return min([s.last_throttled + THROTTLE_S for s in left] + deadlines) - time.monotonic()
+        with self.lock:
+            deadlines = [s.last_throttled + THROTTLE_S for s in self._due] + list(self._labels_due.values()) \
+                + list(self._tabs_due.values())
+            # Requests due before this wake it (throttled_due, labels_due); later ones only wait in line:
+            # with 120 tabs moving, a pass over every waiting tab on each of their moves was 5 % of the CPU.
+            self._refresher_wakes_at = min(deadlines, default=math.inf)
+        return None if not deadlines else self._refresher_wakes_at - time.monotonic()
 
     # ------------------------------------------------------------------ presenter
     def try_presenter(self, session: Session, text: str, *, submitted: bool = False):

@@ -598,3 +598,26 @@ def test_notebook_tabs_are_made_when_first_shown_in_that_tab_only(monkeypatch):
             assert not s_silent.views.waiting
             _run(loop, asyncio.sleep(0.5))
             assert lazy["Trajectory"] not in buttons(reporting) and lazy["Trajectory"] not in buttons(other)
+
+
+def test_label_points_are_the_frames_of_forward_kinematics():
+    """The label layout's world points (``app.scene.label_spots``, composed from the scene's nested
+    node poses in plain floats) against ``robots.fk``: label {i} sits at its offset in DH frame i."""
+    import robots
+    from app.scene import label_spots
+
+    arm = robots.load("ur5")
+    q = np.radians([30.0, -70.0, 100.0, -120.0, 45.0, 60.0])
+    with _running(robot="ur5") as (app, url):
+        with _clients(url) as (_loop, _tabs):
+            _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
+            session = next(iter(app.sessions.values()))
+            session.set_pose(q)
+            spots = {spot.text: (handle, spot.point) for handle, spot in label_spots(session.scene)}
+            T = robots.fk(arm, q)
+            for i in range(arm.n + 1):
+                handle, point = spots["{" + str(i) + "}"]
+                expected = T[i] @ np.append(np.asarray(handle.position, dtype=float), 1.0)
+                np.testing.assert_allclose(point, expected[:3], atol=1e-9, err_msg=f"label {{{i}}}")
+            session.set_overlays(labels=False)
+            assert not label_spots(session.scene) or all(not s.text.startswith("{") for _, s in label_spots(session.scene))
