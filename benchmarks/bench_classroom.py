@@ -5,7 +5,8 @@ each value at every follower (one clock: this process).  The baseline is viser's
 round trip measured in the same run: ``tests.support.bare_viser --presenter`` (same slider labels,
 same token field, one frame per tab, nothing else in the callback).  Goal: p95 < 100 ms.
 
-Per-tab mode (the default): 60 tabs each move their own q1 at 10 Hz; a move is timed until the
+Per-tab mode (the default): 60 tabs each move their own q1 at 10 Hz, once every tab is built and
+the server is quiet (a class at work; connecting is timed on its own below); a move is timed until the
 tab receives its new DH frame 1 pose.  Quiet, against bare viser's per-tab round trip (same
 class, same harness); then while tab 0 derives the UR5's symbolic A_i, T, J and tab 1 its det J
 (worker processes), against the same app class without the derivations, so that ratio is what the
@@ -16,7 +17,8 @@ Set ``DH_BENCH_CLIENTS`` for a smaller class (default 60).
 
 Issue 12's larger class, each against bare viser in the same run: presenter mode with
 ``DH_BENCH_FOLLOWERS`` (200) followers at 30 Hz (lag, the worst follower's updates per second, the
-final pose), ``DH_BENCH_TABS`` (120) tabs moving their own arms at 10 Hz, and ``CLIENTS`` tabs
+final pose), ``DH_BENCH_TABS`` (120) tabs moving their own arms at 10 Hz (once built, and also from
+the moment each has its sliders, while the class is still being built), and ``CLIENTS`` tabs
 connecting all at once, timed and as server CPU seconds per tab (``/proc/<pid>/stat``: robust to a
 shared machine, where wall times are not).
 """
@@ -72,7 +74,10 @@ def _presenter_run(module: str, followers: int = CLIENTS, *, batch: int = 10) ->
 HEAVY = ("Derive symbolic Aᵢ, T, J", "Derive det J (symbolic)")
 
 
-def _per_tab_run(heavy: bool, module: str | None = None, tabs: int = CLIENTS) -> dict:
+def _per_tab_run(heavy: bool, module: str | None = None, tabs: int = CLIENTS, *, built_first: bool = True) -> dict:
+    """``tabs`` tabs move their own q1 at 10 Hz (``heavy``: while two of them derive).  ``built_first``:
+    the moves begin once every tab is built and the server is quiet (a class at work); otherwise as
+    soon as each tab has its joint sliders, while the server is still building the class."""
     from tests.support import wire_load  # noqa: PLC0415
     from tests.support.app_process import running_app  # noqa: PLC0415
 
@@ -82,6 +87,9 @@ def _per_tab_run(heavy: bool, module: str | None = None, tabs: int = CLIENTS) ->
     async def scenario(app):
         async with contextlib.AsyncExitStack() as stack:
             clients = await wire_load.connect_many(stack, app.url, tabs)
+            if built_first:
+                await wire_load.wait_built(clients, quiet_s=0.5)
+                await wire_load.wait_quiet(app.process.pid)
             t0 = time.perf_counter()
 
             async def finished(c) -> float:  # when this tab's derivation ended (seconds after t0)
@@ -173,8 +181,16 @@ def _large_class_rows() -> list[dict]:
     own = _per_tab_run(heavy=False, tabs=TABS)["result"]
     rows.append({"name": f"per-tab, {TABS} tabs at 10 Hz: lag p95", "value": round(own.p(95) * 1e3, 1), "unit": "ms",
                  "baseline": round(bare_tabs.p(95) * 1e3, 1), "ratio": round(own.p(95) / bare_tabs.p(95), 2),
-                 "note": "send -> the tab's own new frame-1 pose; baseline: bare viser, same run; goal ratio <= 1.5 ("
-                         + ("met" if own.p(95) <= 1.5 * bare_tabs.p(95) else "NOT met") + ")"})
+                 "note": "send -> the tab's own new frame-1 pose, every tab built; baseline: bare viser, same run; "
+                         "goal ratio <= 1.5 (" + ("met" if own.p(95) <= 1.5 * bare_tabs.p(95) else "NOT met") + ")"})
+    bare_early = _per_tab_run(heavy=False, module="tests.support.bare_viser", tabs=TABS, built_first=False)["result"]
+    early = _per_tab_run(heavy=False, tabs=TABS, built_first=False)["result"]
+    rows.append({"name": f"per-tab, {TABS} tabs at 10 Hz while the class is still being built: lag p95",
+                 "value": round(early.p(95) * 1e3, 1), "unit": "ms", "baseline": round(bare_early.p(95) * 1e3, 1),
+                 "ratio": round(early.p(95) / bare_early.p(95), 2),
+                 "note": "each tab moves as soon as it has its joint sliders, while the server still builds the "
+                         "other tabs' views (a UR5 tab is ~40 ms of server CPU, bare viser's ~12 ms: see the "
+                         "connect rows); baseline: bare viser, same run"})
     bare_burst = _presenter_run("tests.support.bare_viser", CLIENTS - 1, batch=CLIENTS)
     burst = _presenter_run("app", CLIENTS - 1, batch=CLIENTS)
     rows.append({"name": f"connect {CLIENTS} tabs at once (GUI + scene received)", "value": round(burst["built_s"], 2),
