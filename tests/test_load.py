@@ -124,6 +124,40 @@ def test_per_tab_classroom_every_tab_moves_its_own_arm_while_one_derives_and_mem
     assert not wire_load.tracebacks(log), wire_load.tracebacks(log)[:3]
 
 
+def test_a_class_against_bare_viser_in_the_same_run_loosely():
+    """Issue 12's ratios against bare viser, asserted loosely enough for a shared 2-core machine
+    (``benchmarks/bench_classroom.py`` measures them and decides the goals): 60 UR5 tabs connect at
+    once, then, every tab built, each moves its own arm at 10 Hz; bare viser (two frames, six sliders
+    and a readout per tab) does the same in the same test.  The app may spend at most 8x bare
+    viser's server CPU to connect a tab (measured: 3-4x) and show its moves with at most 4x its p95
+    lag (measured: 1-1.7x); every tab ends on its own last pose."""
+
+    async def scenario(app):
+        pid = app.process.pid
+        await wire_load.warm_rss_mb(app, settle_s=0.5)
+        async with contextlib.AsyncExitStack() as stack:
+            cpu0 = wire_load.cpu_s(pid)
+            clients = await wire_load.connect_many(stack, app.url, CLASS_SIZE, batch=CLASS_SIZE)
+            await wire_load.wait_built(clients, quiet_s=0.5)
+            connect_cpu_s = (wire_load.cpu_s(pid) - cpu0) / CLASS_SIZE
+            await wire_load.wait_quiet(pid)
+            moves = await wire_load.per_tab_classroom(app.url, clients=clients, rate_hz=10.0, updates=20,
+                                                      settle_s=30.0)
+        return connect_cpu_s, moves
+
+    measured = {}
+    for module in ("tests.support.bare_viser", "app"):
+        with running_app(module=None if module == "app" else module) as app:
+            measured[module] = asyncio.run(scenario(app))
+    (bare_cpu, bare), (app_cpu, app) = measured["tests.support.bare_viser"], measured["app"]
+    for result in (bare, app):
+        assert len(result.sent) == CLASS_SIZE * 20 and not result.not_final and not result.out_of_order, \
+            result.summary()
+    assert app_cpu <= 8.0 * bare_cpu, f"server CPU to connect a tab: app {app_cpu * 1e3:.0f} ms, bare {bare_cpu * 1e3:.0f} ms"
+    assert app.p(95) <= 4.0 * bare.p(95) + 0.05, \
+        f"p95 of the moves: app {app.p(95) * 1e3:.0f} ms, bare viser {bare.p(95) * 1e3:.0f} ms"
+
+
 # ---------------------------------------------------------------------- in-process: the session API
 @pytest.fixture
 def live_app():
