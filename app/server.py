@@ -61,6 +61,12 @@ class connecting at once, 32 builds then share one GIL with the event loop that 
 time, 60 UR5 tabs connecting together (benchmarks/bench_classroom.py): all built in 2.4 s instead of
 2.7 s, 39 ms of server CPU per tab instead of 45 (one at a time: 2.3 s, 38 ms, but one slow build
 would hold up the whole class)."""
+LABEL_SHARE = 0.05
+"""At most this share of one core goes to laying out tabs' 3D labels (``Session.layout_labels``, ~1 ms
+for a UR5 tab) while a class keeps moving: with 120 tabs moving their own arms at 10 Hz it was 14 %
+of the server's samples, taken from the moves.  A tab's labels then come a little later, never
+its moves.  After a quiet spell LABEL_BURST_S of layouts go at once (a class that stops together)."""
+LABEL_BURST_S = 0.1
 WARM_UP_JOIN_S = 20.0
 """How long ``App.shutdown`` waits for the start-up warm-up to finish its current step."""
 
@@ -99,6 +105,11 @@ class App:
     _due_wake: threading.Event = field(default_factory=threading.Event)
     _labels_due: dict = field(default_factory=dict)
     """Session -> deadline (``time.monotonic()``): tabs whose 3D labels wait to be laid out (``labels_due``)."""
+    _label_budget_s: float = LABEL_BURST_S
+    """CPU seconds the refresher may still spend on label layouts now (refilled at LABEL_SHARE)."""
+    _label_budget_at: float = 0.0
+    _label_cost_s: float = 0.001
+    """A layout's CPU time, a running mean (what a layout takes from the budget before it is measured)."""
     _refresher_wakes_at: float = math.inf
     """When the refresher thread's next pass is due (``time.monotonic()``; inf: it waits for work)."""
     _tabs_due: dict = field(default_factory=dict)
@@ -336,9 +347,8 @@ class App:
             ready = [s for s in waiting if s.closed or now - s.last_throttled >= THROTTLE_S]
             for s in ready:
                 del self._due[s]
-            settled = [s for s, deadline in self._labels_due.items() if s.closed or deadline <= now]
-            for s in settled:
-                del self._labels_due[s]
+            settled, labels_wait = self._labels_within_budget(now)
+            estimated = len(settled) * self._label_cost_s
             unreported = [s for s, deadline in self._tabs_due.items() if s.closed or deadline <= now]
             for s in unreported:
                 del self._tabs_due[s]
@@ -346,19 +356,46 @@ class App:
             for s in ready:
                 if not s.closed:
                     s.run_throttled()
+            spent = 0.0
             for s in settled:
                 if not s.closed:
+                    t0 = time.thread_time()
                     s.layout_labels()
+                    cost = time.thread_time() - t0
+                    spent += cost
+                    self._label_cost_s += 0.1 * (cost - self._label_cost_s)
+        if settled:
+            with self.lock:  # what the layouts took, instead of the estimate taken before them
+                self._label_budget_s += estimated - spent
         for s in unreported:
             if not s.closed and s.shown_tab is None:
                 s.make_every_tab()
         with self.lock:
-            deadlines = [s.last_throttled + THROTTLE_S for s in self._due] + list(self._labels_due.values()) \
-                + list(self._tabs_due.values())
+            deadlines = [s.last_throttled + THROTTLE_S for s in self._due] \
+                + [max(deadline, labels_wait) for deadline in self._labels_due.values()] + list(self._tabs_due.values())
             # Requests due before this wake it (throttled_due, labels_due); later ones only wait in line:
             # with 120 tabs moving, a pass over every waiting tab on each of their moves was 5 % of the CPU.
             self._refresher_wakes_at = min(deadlines, default=math.inf)
         return None if not deadlines else self._refresher_wakes_at - time.monotonic()
+
+    def _labels_within_budget(self, now: float) -> tuple[list, float]:
+        """(the tabs whose labels are laid out in this pass, taken out of ``_labels_due``: those still
+        for LABEL_SETTLE_S, longest waiting first, as far as the budget goes; when the others that
+        are due may go).  Called with ``self.lock`` held."""
+        self._label_budget_s = min(LABEL_BURST_S, self._label_budget_s + (now - self._label_budget_at) * LABEL_SHARE)
+        self._label_budget_at = now
+        due = sorted(((deadline, s) for s, deadline in self._labels_due.items() if s.closed or deadline <= now),
+                     key=lambda item: item[0])
+        taken = []
+        for _deadline, s in due:
+            if not s.closed:
+                if self._label_budget_s <= 0.0:
+                    break
+                self._label_budget_s -= self._label_cost_s
+                taken.append(s)
+            del self._labels_due[s]
+        refilled = now + max(0.0, self._label_cost_s - self._label_budget_s) / LABEL_SHARE
+        return taken, refilled
 
     # ------------------------------------------------------------------ presenter
     def try_presenter(self, session: Session, text: str, *, submitted: bool = False):

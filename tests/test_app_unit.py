@@ -621,3 +621,56 @@ def test_label_points_are_the_frames_of_forward_kinematics():
                 np.testing.assert_allclose(point, expected[:3], atol=1e-9, err_msg=f"label {{{i}}}")
             session.set_overlays(labels=False)
             assert not label_spots(session.scene) or all(not s.text.startswith("{") for _, s in label_spots(session.scene))
+
+
+def test_label_layouts_take_at_most_their_share_of_a_core_and_every_tab_gets_its_turn(monkeypatch):
+    """``App`` lays out the labels of tabs that came to rest within a CPU budget (``LABEL_SHARE`` of
+    one core, after a burst of ``LABEL_BURST_S``), longest waiting first, so that a class that keeps
+    moving is not slowed by it; every tab still gets its layout.  Stand-in tabs whose layout burns
+    2 ms of CPU; the share is raised to keep the test short."""
+    import contextlib as _contextlib
+    import threading as _threading
+
+    from app import server as app_server_module
+
+    share, burst, cost, count = 0.2, 0.02, 0.002, 100
+    monkeypatch.setattr(app_server_module, "LABEL_SHARE", share)
+    monkeypatch.setattr(app_server_module, "LABEL_BURST_S", burst)
+    done: list[tuple[float, float, int]] = []  # (monotonic end, CPU seconds, tab number)
+    lock = _threading.Lock()
+
+    class StandInClient:
+        def atomic(self):
+            return _contextlib.nullcontext()
+
+    class StandInTab:
+        closed = False
+        client = StandInClient()
+
+        def __init__(self, number: int) -> None:
+            self.number = number
+
+        def layout_labels(self) -> int:
+            t0 = time.thread_time()
+            while time.thread_time() - t0 < cost:
+                pass
+            with lock:
+                done.append((time.monotonic(), time.thread_time() - t0, self.number))
+            return 0
+
+    with _running(robot="planar2r") as (app, _url):
+        tabs = [StandInTab(i) for i in range(count)]
+        start = time.monotonic()
+        for tab in tabs:
+            app.labels_due(tab)
+        _wait(lambda: len(done) == count, timeout=30.0)
+    assert sorted(n for _, _, n in done) == list(range(count)), "a tab never got its layout"
+    assert [n for _, _, n in done] == list(range(count)), "not in the order the tabs came to rest"
+    spent = sum(c for _, c, _ in done)
+    took = done[-1][0] - start
+    # At most the burst plus the share of the time since the tabs came to rest (LABEL_SETTLE_S), with
+    # one layout of slack: the budget is taken before a layout is measured.
+    from app.session import LABEL_SETTLE_S
+
+    assert spent <= burst + share * (took - LABEL_SETTLE_S) + 2 * cost, (spent, took)
+    assert took <= LABEL_SETTLE_S + 3.0 * (spent - burst) / share + 1.0, f"the layouts took {took:.1f} s for {spent:.2f} s of CPU"
