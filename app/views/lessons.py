@@ -146,9 +146,11 @@ class LessonView(View):
                 w["empty"] = gui.add_markdown("No lessons found in `lessons/content/`.")
                 return
             w["lesson"] = gui.add_dropdown("Lesson", _lesson_labels(lessons), initial_value=_lesson_labels(lessons)[0])
+            w["steps"] = gui.add_dropdown("Step", ("-",))
+            # After the Step list, not before it: a student leaves the name field with Tab (viser sends
+            # the text then), and the list next in the tab order would open over the progress line.
             w["name"] = gui.add_text("Your name", "", hint="Progress is saved under this name "
                                      "(empty: this browser tab only)")
-            w["steps"] = gui.add_dropdown("Step", ("-",))
             w["start"] = gui.add_button("Show this step in 3D", hint="Set the robot, pose and overlays of this step")
             w["prev"] = gui.add_button("Previous")
             w["next"] = gui.add_button("Next")

@@ -194,6 +194,18 @@ def test_feedback_is_in_view_after_check_and_marks_the_wrong_entries(planar_app,
     assert coloured == [1 * 4 + 2], coloured
 
 
+PROGRESS_SEEN = """(name) => {
+    // the innermost element whose text begins "<name>: step" is in the viewport and on top at its centre
+    const starts = e => e.textContent.trim().startsWith(name + ': step');
+    const els = [...document.querySelectorAll('body *')].filter(e => starts(e) && ![...e.children].some(starts));
+    return els.some(e => { const r = e.getBoundingClientRect();
+        if (r.width <= 0 || r.height <= 0 || r.top < 0 || r.left < 0 || r.bottom > innerHeight || r.right > innerWidth) return false;
+        const hit = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2);
+        return hit !== null && (hit === e || e.contains(hit)); });
+}"""
+"""JavaScript: whether a person sees the progress line of the student ``name``."""
+
+
 def test_progress_is_saved_under_the_name_and_restored_in_a_new_tab(planar_app, new_page):
     name = "Ada Lovelace"
     page = new_page(width=1600, height=1000)
@@ -223,7 +235,10 @@ def test_progress_is_saved_under_the_name_and_restored_in_a_new_tab(planar_app, 
     # the new tab opened at step 1; the student had reached "The general A matrix": one click goes back there
     lesson = list(load_lessons(library=load_library()))[0]
     k = next(i for i, st in enumerate(lesson.steps) if st.title == "The general A matrix")
-    later.keyboard.press("Escape")   # (the Tab that left the name box opened the Step list over the button)
+    # The Tab that left the name box opens nothing: the Step list comes before it in the tab order (it
+    # used to open over the progress line and this button); the progress line is what a person sees.
+    assert later.locator("[role=listbox]:visible").count() == 0, "a dropdown list opened when the name box was left"
+    assert later.evaluate(PROGRESS_SEEN, name), "the progress line is covered or out of view"
     click_button(later, f"Continue at step {k + 1} (where you left off)")
     _wait_text(later, "The general A matrix")           # the step's heading
     later.get_by_role("button", name=f"Continue at step {k + 1} (where you left off)").wait_for(state="hidden",
