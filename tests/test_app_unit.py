@@ -620,7 +620,7 @@ def test_label_points_are_the_frames_of_forward_kinematics():
                 expected = T[i] @ np.append(np.asarray(handle.position, dtype=float), 1.0)
                 np.testing.assert_allclose(point, expected[:3], atol=1e-9, err_msg=f"label {{{i}}}")
             session.set_overlays(labels=False)
-            assert not label_spots(session.scene) or all(not s.text.startswith("{") for _, s in label_spots(session.scene))
+            assert all(not s.text.startswith("{") for _, s in label_spots(session.scene)), "a hidden frame label is laid out"
 
 
 def test_label_layouts_take_at_most_their_share_of_a_core_and_every_tab_gets_its_turn(monkeypatch):

@@ -41,10 +41,10 @@ __all__ = [
     "presenter_classroom",
     "rss_mb",
     "warm_rss_mb",
-        "slider_by_prefix",
+    "slider_by_prefix",
     "wait_sliders",
-    "tracebacks",
     "wait_quiet",
+    "tracebacks",
 ]
 
 
