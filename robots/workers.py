@@ -90,12 +90,15 @@ class WorkerPool:
 
     ``memory_mb`` caps each worker's address space (``RLIMIT_AS``; a MemoryError in the worker
     becomes :class:`WorkerFailed`); ``preload`` lists modules each worker imports at start-up;
-    ``nice`` lowers the workers' priority.  Calls beyond ``max_workers`` queue (their waiting
-    counts toward their time bound).
+    ``nice`` lowers the workers' priority: at the default 10 a worker gets about a tenth of a core
+    that a busy normal-priority process also wants (Linux weights 110 against 1024), so it gives way
+    to the server's event loop and still finishes; at 19 (weight 15, ~1.5 %) a derivation of two
+    seconds could take two minutes beside a busy process.  Calls beyond ``max_workers`` queue
+    (their waiting counts toward their time bound).
     """
 
     def __init__(self, max_workers: int = 2, *, memory_mb: int = 2048, preload: tuple[str, ...] = ("sympy",),
-                 nice: int = 19):
+                 nice: int = 10):
         self.max_workers = max_workers
         self.memory_mb = memory_mb
         self.preload = preload

@@ -35,6 +35,7 @@ from tests.support.browser import (
     page_text,
     slider_labels,
     slider_row,
+    text_containing,
     until,
     wait_slider_count,
 )
@@ -139,6 +140,21 @@ def test_the_whole_2r_derivation_is_in_the_notebook_beside_the_canvas(planar_app
         assert b["scroll"] <= b["client"] + 1 or b["overflow"] in ("auto", "scroll"), f"a formula is clipped: {b}"
 
 
+def _wait_for_derivation(page, selector: str, title: str) -> None:
+    """Wait until ``selector`` is on the page (a derivation's result); fail at once, with what the
+    page says, if the derivation reports a failure, and name the status line at the time limit."""
+    done = ("sel => document.querySelector(sel) !== null"
+            " || [...document.querySelectorAll('.dh-math')].some(e => e.innerText.includes('failed:'))")
+    try:
+        page.wait_for_function(done, arg=selector, timeout=WAIT_MS)
+    except Exception as exc:  # noqa: BLE001 - the timeout, with what a person would have seen
+        raise AssertionError(f"{title}: no result within {WAIT_MS / 1000:g} s; the page shows: "
+                             f"{text_containing(page, 'deriving') or text_containing(page, title)!r}; "
+                             f"status line: {text_containing(page, 'Deriving')!r}") from exc
+    failure = text_containing(page, "failed:")
+    assert page.locator(selector).count() > 0, f"{title}: the derivation failed: {failure!r}"
+
+
 def test_ur5_symbolic_T_and_J_are_fully_readable(planar_app, new_page):
     page = new_page(width=1280, height=720)
     open_app(page, planar_app.url, sliders=PLANAR.n)
@@ -146,7 +162,7 @@ def test_ur5_symbolic_T_and_J_are_fully_readable(planar_app, new_page):
     wait_slider_count(page, 6)
     open_tab(page, "Matrices")
     click_button(page, "Derive symbolic Aᵢ, T, J")
-    page.wait_for_function("() => document.querySelector('[data-name=symbolic-J] math') !== null", timeout=WAIT_MS)
+    _wait_for_derivation(page, "[data-name=symbolic-J] math", "Symbolic")
     boxes = page.evaluate("""() => [...document.querySelectorAll('[data-name=symbolic-T], [data-name=symbolic-J]')]
         .map(t => { const b = t.querySelector('.dh-math'), m = b.querySelector('math'), r = b.getBoundingClientRect();
             b.scrollLeft = b.scrollWidth;
