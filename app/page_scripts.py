@@ -58,9 +58,11 @@ from __future__ import annotations
 
 import html
 import json
+import math
 
-__all__ = ["CANVAS_GUARD", "MIN_CANVAS_SHARE", "SEND_GUARD", "VISER_VERSION", "hidden_field_css", "on_mount",
-           "report_pixel_ratio_html", "report_tab_html", "scroll_into_view", "select_tab_html"]
+__all__ = ["CANVAS_GUARD", "MIN_CANVAS_SHARE", "SEND_GUARD", "SOFTWARE_RENDERERS", "VISER_VERSION", "hidden_field_css",
+           "on_mount", "parse_canvas_report", "report_pixel_ratio_html", "report_tab_html", "scroll_into_view",
+           "select_tab_html"]
 
 VISER_VERSION = "1.1.1"
 """The viser version these scripts were written for and tested with."""
@@ -265,8 +267,18 @@ _RATIO = ("const st = window.__dhRatioReport = window.__dhRatioReport || {last: 
           " if (!st.timer) st.timer = setInterval(() => {"
           " const c = [...document.querySelectorAll('canvas')].reduce((a, b) => !a || b.width > a.width ? b : a, null);"
           " if (!c || !c.clientWidth) return;"
-          " const ratio = String(Math.round(1000 * c.width / c.clientWidth) / 1000); if (ratio === st.last) return;"
+          " if (st.soft === undefined) { const gl = c.getContext('webgl2') || c.getContext('webgl'); if (gl) {"
+          " const info = gl.getExtension('WEBGL_debug_renderer_info');"
+          " const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER)).toLowerCase();"
+          " st.soft = SOFTWARE.some(s => name.includes(s)); } }"
+          " const ratio = String(Math.round(1000 * c.width / c.clientWidth) / 1000) + (st.soft ? ' software' : '');"
+          " if (ratio === st.last) return;"
           + _TYPE_INTO_FIELD.replace("VALUE", "ratio") + " st.last = ratio; }, 500);")
+
+
+SOFTWARE_RENDERERS = ("swiftshader", "llvmpipe", "softpipe", "software")
+"""Words in a WebGL renderer's name that mean it draws on the CPU (the ones viser's own "Software
+WebGL rendering detected" notice looks for)."""
 
 
 def report_pixel_ratio_html(uuid: str) -> str:
@@ -274,12 +286,30 @@ def report_pixel_ratio_html(uuid: str) -> str:
     width: viser's camera reports the canvas size in buffer pixels, and viser caps and lowers the
     ratio under load, so it is not ``window.devicePixelRatio``), written into the (hidden) text
     field ``uuid`` as typing would, once the canvas is there and whenever it changes; checked
-    every 0.5 s.
+    every 0.5 s.  The ratio is followed by `` software`` when the canvas' WebGL renderer is one of
+    :data:`SOFTWARE_RENDERERS` (read once): "1.5" or "1 software", see :func:`parse_canvas_report`.
 
     >>> "clientWidth" in report_pixel_ratio_html("abc")
     True
     """
-    return on_mount(_RATIO.replace("{uuid}", json.dumps(uuid)))
+    return on_mount(_RATIO.replace("{uuid}", json.dumps(uuid)).replace("SOFTWARE", json.dumps(SOFTWARE_RENDERERS)))
+
+
+def parse_canvas_report(text: str) -> tuple[float, bool] | None:
+    """(pixel ratio, drawn in software) from a report of :func:`report_pixel_ratio_html`; None if
+    it is not one (a ratio outside 0.25..8 included).
+
+    >>> parse_canvas_report("1.5"), parse_canvas_report("1 software"), parse_canvas_report("x")
+    ((1.5, False), (1.0, True), None)
+    """
+    words = text.split()
+    try:
+        ratio = float(words[0]) if words else math.nan
+    except ValueError:
+        return None
+    if not (math.isfinite(ratio) and 0.25 <= ratio <= 8.0):
+        return None
+    return ratio, "software" in words[1:]
 
 
 def select_tab_html(title: str, nonce: int, anchor: str = "Lesson") -> str:

@@ -41,6 +41,7 @@ Where views put things:
                                    ``add_tab`` is the same call.
     ``control_folder(title, order=)``  a folder in the controls panel (order: see ``ORDER``).
     ``session.gui`` / ``session.scene`` / ``session.client``   the tab's own viser handles.
+    ``session.software_rendering``  the page draws WebGL on the CPU (its shadows are then off).
 Subscribing (``on_*`` means subscribe; the handler is a plain method of the view, called with the session):
     ``on_pose(fn, live=False, throttled=False)``  after every pose change.  ``live``: also on every
         presenter move in a follower (must cost microseconds: sliders, readout);  ``throttled``:
@@ -104,7 +105,7 @@ from robots.singularity import highlight as singular_highlight
 
 from .jobs import Jobs
 from .label_layout import ScreenCamera, place_labels
-from .page_scripts import hidden_field_css, report_pixel_ratio_html, report_tab_html
+from .page_scripts import hidden_field_css, parse_canvas_report, report_pixel_ratio_html, report_tab_html
 from .scene import (RobotScene, build_robot_scene, frame_camera, frame_keys, label_spots, local_frame_pose, quat_matrix,
                     quat_wxyz)
 from .viser_internals import gui_uuid, one_wake
@@ -302,6 +303,8 @@ class Session:
         self._shared_handlers: dict[str, list[Callable]] = {}
         self._shown_tab: str | None = None
         self._pixel_ratio = 1.0
+        self.software_rendering = False
+        """True once the page reported that its WebGL draws in software (its shadows are then off)."""
         self._waiting_tabs: dict[str, Any] = {}
         """title -> the notebook tab made for a view that waits to be made (``defer_view``)."""
 
@@ -394,7 +397,12 @@ class Session:
         """The page reports its canvas' pixel ratio (viser's camera reports the canvas in buffer
         pixels; the labels are sized in CSS pixels): :func:`app.page_scripts.report_pixel_ratio_html`.
         (Not a sign that the page has loaded: it comes as soon as the canvas is there, and labels
-        sent again that early were dropped as well.)"""
+        sent again that early were dropped as well.)
+
+        A page whose WebGL draws on the CPU (no usable GPU: a blocklisted driver, a virtual machine)
+        says so in the same report, and this tab's lights then cast no shadows: the arm is not drawn
+        again into a shadow map every frame (measured in headless Chromium at 1600x1000: 3.1-3.6 frames
+        per second while orbiting instead of 2.1, and a third less CPU at rest)."""
         gui = self.gui
         box = gui.add_text("Page pixel ratio", "", order=ORDER["other"] + 91)
         uuid = gui_uuid(box)
@@ -404,11 +412,14 @@ class Session:
         gui.add_html(hidden_field_css(uuid) + report_pixel_ratio_html(uuid), order=ORDER["other"] + 91.1)
 
         def reported(_event) -> None:
-            try:
-                ratio = float(box.value)
-            except ValueError:
+            report = parse_canvas_report(box.value)
+            if report is None:
                 return
-            if math.isfinite(ratio) and 0.25 <= ratio <= 8.0 and ratio != self._pixel_ratio:
+            ratio, software = report
+            if software and not self.software_rendering:
+                self.software_rendering = True
+                self.scene.configure_default_lights(cast_shadow=False)  # this tab only: see the docstring
+            if ratio != self._pixel_ratio:
                 self._pixel_ratio = ratio
                 self.labels_moved()
 

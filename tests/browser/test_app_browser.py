@@ -16,6 +16,7 @@ import pytest
 import robots
 from tests.support.browser import (
     TRACEBACK,
+    SceneWatch,
     choose_option,
     open_app,
     open_folder,
@@ -26,6 +27,7 @@ from tests.support.browser import (
     slider_value,
     wait_slider_count,
     text_containing,
+    until,
     wait_slider_value,
     wait_text_containing,
 )
@@ -226,6 +228,21 @@ def test_the_frame_labels_are_drawn_when_the_page_first_loads(app, new_page):
     without = _canvas_picture(page, clip)
     changed = int((np.abs(with_labels - without) > 60).sum())
     assert changed > 300, f"unticking Labels changed {changed} pixels of the 3D view: the frame labels were not drawn"
+
+
+def test_a_page_that_draws_in_software_gets_no_shadows(app, new_page):
+    """Headless Chromium draws WebGL with SwiftShader, as a laptop without a usable GPU does: the page
+    reports it and the server turns this tab's shadows off (each frame drawn once, not twice)."""
+    page = new_page(width=1280, height=720)
+    scene = SceneWatch.attach(page)
+    _open(page, app.url)
+    renderer = page.evaluate("""() => { const gl = document.createElement('canvas').getContext('webgl2');
+        const info = gl.getExtension('WEBGL_debug_renderer_info');
+        return gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER); }""")
+    assert "swiftshader" in renderer.lower(), f"this test needs a software renderer, the page has {renderer!r}"
+    until(page, lambda: (True, False) in scene.lights, "the lights without shadows")
+    assert scene.lights[-1] == (True, False), scene.lights  # lights on, only their shadows off
+    assert slider_labels(page) == LABELS and wait_text_containing(page, READOUT)  # the page is as it was
 
 
 def _blobs(mask: np.ndarray, min_px: int = 60) -> list[tuple[int, int, int, int, int]]:

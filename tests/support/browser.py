@@ -285,12 +285,14 @@ class SceneWatch:
 
     ``nodes()``: name -> {"type", "visible", "text" (labels)}; a removed node takes its subtree
     with it, as in viser's client.  ``look_at`` / ``camera_position``: every camera look-at point and
-position the server sent, in order."""
+position the server sent, in order; ``lights``: every default-lights setting, (enabled, cast_shadow),
+in order."""
 
     def __init__(self) -> None:
         self._nodes: dict[str, dict] = {}
         self.look_at: list[tuple[float, float, float]] = []
         self.camera_position: list[tuple[float, float, float]] = []
+        self.lights: list[tuple[bool, bool]] = []
 
     @classmethod
     def attach(cls, page) -> "SceneWatch":
@@ -313,6 +315,8 @@ position the server sent, in order."""
                 self.look_at.append(tuple(float(x) for x in m["look_at"]))
             elif kind == "SetCameraPositionMessage":
                 self.camera_position.append(tuple(float(x) for x in m["position"]))
+            elif kind == "EnableLightsMessage":
+                self.lights.append((bool(m["enabled"]), bool(m["cast_shadow"])))
             if not isinstance(name, str):
                 continue
             if kind == "RemoveSceneNodeMessage":
