@@ -418,7 +418,20 @@ def world_rotation(arm: robots.Robot) -> np.ndarray:
     [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
     >>> bool(np.allclose(world_rotation(robots.load("ur5")), np.eye(3)))
     True
+
+    Computed once per robot and shared (read-only): every view of every tab asks for it.
     """
+    return _world_rotation(arm)
+
+
+@lru_cache(maxsize=64)
+def _world_rotation(arm: robots.Robot) -> np.ndarray:
+    R = _gravity_down(arm)
+    R.flags.writeable = False
+    return R
+
+
+def _gravity_down(arm: robots.Robot) -> np.ndarray:
     g = np.zeros(3) if arm.gravity is None else np.asarray(arm.gravity, dtype=float)
     norm = float(np.linalg.norm(g))
     if norm == 0.0:

@@ -56,8 +56,16 @@ class RobotFileError(ValueError):
 
 
 def builtin_names() -> list[str]:
-    """Names of the built-in robots (the files in ``robots/data``), sorted."""
-    return sorted(p.stem for p in DATA_DIR.glob("*.toml"))
+    """Names of the built-in robots (the files in ``robots/data``), sorted.
+
+    The folder is read once: it is the package's own data, and every tab that connects asks (its
+    robot list), which made reading the folder 3 % of the server's work while a class connected."""
+    return list(_builtin_names())
+
+
+@lru_cache(maxsize=None)
+def _builtin_names() -> tuple[str, ...]:
+    return tuple(sorted(p.stem for p in DATA_DIR.glob("*.toml")))
 
 
 _registered: dict[str, tuple[Robot, str]] = {}

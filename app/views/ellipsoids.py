@@ -54,9 +54,11 @@ def _unit_sphere() -> tuple[np.ndarray, np.ndarray]:
     return vertices, faces
 
 
+@lru_cache(maxsize=64)
 def _scales(arm: robots.Robot) -> tuple[float, float]:
     """(metres per m/s, metres per N/(N m)): at the home pose the longest velocity and the longest
-    force semi-axis are each drawn 0.3 of the reach long (the readout gives the numbers)."""
+    force semi-axis are each drawn 0.3 of the reach long (the readout gives the numbers); once per
+    robot, for every tab."""
     e = robots.ellipsoids(arm, arm.home)
     k = sum(1 for r in arm.task_rows if r in ("vx", "vy", "vz")) or 3
     big = float(e.sigma[0]) or 1.0
