@@ -37,6 +37,10 @@ clearly whether the fast path is on:
   workspace grows to fit the largest window it ever compressed (a tab's build: ~0.3-1 MB each,
   kept while the tab is open: most of a tab's memory outside Python's heap); this gives every
   connection served by one thread the same compressor (``_infra.zstandard.ZstdCompressor``).
+* :func:`fragmented_sends` - viser joins each window of messages into one bytes object and websockets
+  copies it again into its frame (two fresh ~2 MB blocks per UR5 tab, a quarter of the server's CPU
+  while a class connects); a window with large arrays goes out as websocket fragments instead
+  (``_infra._message_producer``, repeated with that one change; the browser reassembles them).
 * :func:`one_wake` - groups the messages queued for many tabs (the presenter's broadcaster
   drawing every follower) and wakes viser's event loop once for all of them, instead of once per
   tab (each wake is a ``call_soon_threadsafe``: a write to the loop's self-pipe, ~10 % of the
@@ -64,9 +68,9 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["FastPath", "add_shared_meshes", "behind", "cache_prop_hints", "fast_gui_ids", "fast_pose_setters",
-           "fast_prop_casts", "fast_serialization", "gui_uuid", "one_wake", "scene_nodes", "self_test", "server_stopped",
-           "set_node_pose", "shared_compressors", "show_gui_value"]
+__all__ = ["FRAGMENT_BYTES", "FastPath", "add_shared_meshes", "behind", "cache_prop_hints", "fast_gui_ids",
+           "fast_pose_setters", "fast_prop_casts", "fast_serialization", "fragmented_sends", "gui_uuid", "one_wake",
+           "scene_nodes", "self_test", "server_stopped", "set_node_pose", "shared_compressors", "show_gui_value"]
 
 log = logging.getLogger("app")
 
@@ -479,6 +483,97 @@ def shared_compressors() -> bool:
     return True
 
 
+FRAGMENT_BYTES = 64 * 1024
+"""A part of a websocket message at least this long is sent as a fragment of its own, not copied."""
+
+
+def _fragments(parts: list) -> list:
+    """The parts of one of viser's messages (header, compressed msgpack, padding, numpy buffers) as
+    websocket fragments: each part of at least :data:`FRAGMENT_BYTES` on its own (as flat bytes, no
+    copy), the runs of smaller parts between them joined.
+
+    >>> import numpy as np
+    >>> big = np.zeros((FRAGMENT_BYTES // 4, 2), np.float32)
+    >>> [len(f) for f in _fragments([b"ab", b"c", big.data, b"d"])]
+    [3, 131072, 1]
+    """
+    out: list = []
+    small: list = []
+    for part in parts:
+        view = memoryview(part)
+        if view.nbytes >= FRAGMENT_BYTES:
+            if small:
+                out.append(b"".join(small))
+                small = []
+            out.append(view.cast("B") if view.ndim != 1 or view.format != "B" else view)
+        else:
+            small.append(part)
+    if small:
+        out.append(b"".join(small))
+    return out
+
+
+def fragmented_sends() -> bool:
+    """Send a window that carries large arrays (a tab's meshes: ~1.9 MB for the UR5) as websocket
+    fragments instead of joining it into one bytes object first.
+
+    viser 1.1's ``_infra._message_producer`` joins the whole window (``b"".join(parts)``) and
+    websockets then copies it again into its frame: two fresh ~2 MB blocks per tab, each mapped,
+    zeroed and faulted in page by page, a quarter of the server's CPU while a class connects
+    (py-spy, 120 UR5 tabs).  Fragments are reassembled by the browser into the very same message.
+    Small windows (every pose update) are sent as before, in one frame.  Idempotent; True when
+    installed, False on a viser laid out differently (nothing changed)."""
+    found = _viser_function("viser.infra._infra", "_message_producer", "_fragmenting_message_producer")
+    if found is True:
+        return True
+    if found is None:
+        return False
+    _infra, _original = found
+    if not all(hasattr(_infra, name) for name in ("msgspec", "zstandard", "_append_aligned_buffers", "time")):
+        return False
+    try:
+        import inspect  # noqa: PLC0415
+
+        source = inspect.getsource(_original)
+    except (OSError, TypeError):
+        return False
+    if not all(step in source for step in ("window_generator(", "as_serializable_dict(binary_buffers)",
+                                           '"binaryBufferLengths"', "_append_aligned_buffers(parts",
+                                           'await websocket.send(b"".join(parts))', "window_generator.aclose()")):
+        return False  # not the producer this one repeats
+
+    async def _fragmenting_message_producer(websocket, buffer, client_id, backlog_done_message=None) -> None:
+        # viser 1.1.1's _message_producer, but for the last line of the loop (see the docstring)
+        window_generator = buffer.window_generator(client_id, backlog_done_message=backlog_done_message)
+        zstd = _infra.zstandard.ZstdCompressor(level=1)
+        try:
+            while not buffer.done:
+                try:
+                    outgoing = await window_generator.__anext__()
+                except StopAsyncIteration:
+                    break
+                binary_buffers: list[memoryview] = []
+                serialized_messages = tuple(message.as_serializable_dict(binary_buffers) for message in outgoing)
+                inner = _infra.msgspec.msgpack.encode({
+                    "messages": serialized_messages,
+                    "timestampSec": _infra.time.perf_counter(),
+                    "binaryBufferLengths": tuple(b.nbytes for b in binary_buffers),
+                })
+                compressed = zstd.compress(inner)
+                parts: list = [len(inner).to_bytes(8, "little"), len(compressed).to_bytes(8, "little"), compressed]
+                _infra._append_aligned_buffers(parts, binary_buffers, 16 + len(compressed))
+                if any(b.nbytes >= FRAGMENT_BYTES for b in binary_buffers):
+                    await websocket.send(_fragments(parts))
+                else:
+                    await websocket.send(b"".join(parts))
+        finally:
+            await window_generator.aclose()
+
+    _fragmenting_message_producer.original = _original
+    _infra._message_producer = _fragmenting_message_producer
+    return True
+
+
 def _message_buffer(client):
     """The per-tab outgoing ``AsyncMessageBuffer`` of a viser ``ClientHandle`` (None if laid out differently)."""
     get = getattr(getattr(client, "_websock_connection", None), "get_message_buffer", None)
@@ -563,21 +658,22 @@ class FastPath:
 
     def __init__(self, poses: bool, meshes: bool, stop_check: bool, hints: bool = False, wakes: bool = False,
                  nodes: bool = False, pose_setters: bool = False, casts: bool = False, serialization: bool = False,
-                 gui_ids: bool = False, compressors: bool = False) -> None:
+                 gui_ids: bool = False, compressors: bool = False, fragments: bool = False) -> None:
         self.poses, self.meshes, self.stop_check, self.hints, self.wakes = poses, meshes, stop_check, hints, wakes
         self.nodes, self.pose_setters, self.casts = nodes, pose_setters, casts
-        self.serialization, self.gui_ids, self.compressors = serialization, gui_ids, compressors
+        self.serialization, self.gui_ids, self.compressors, self.fragments = serialization, gui_ids, compressors, fragments
 
     @property
     def on(self) -> bool:
         return self.poses and self.meshes and self.stop_check and self.hints and self.wakes and self.nodes \
-            and self.pose_setters and self.casts and self.serialization and self.gui_ids and self.compressors
+            and self.pose_setters and self.casts and self.serialization and self.gui_ids and self.compressors \
+            and self.fragments
 
     def __repr__(self) -> str:
         return (f"FastPath(poses={self.poses}, meshes={self.meshes}, stop_check={self.stop_check}, "
                 f"hints={self.hints}, wakes={self.wakes}, nodes={self.nodes}, pose_setters={self.pose_setters}, "
                 f"casts={self.casts}, serialization={self.serialization}, gui_ids={self.gui_ids}, "
-                f"compressors={self.compressors})")
+                f"compressors={self.compressors}, fragments={self.fragments})")
 
 
 def self_test(server) -> FastPath:
@@ -590,6 +686,7 @@ def self_test(server) -> FastPath:
     serialization = fast_serialization()
     gui_ids = fast_gui_ids()
     compressors = shared_compressors()
+    fragments = fragmented_sends()
     try:
         if cache_prop_hints():
             import typing  # noqa: PLC0415
@@ -625,12 +722,12 @@ def self_test(server) -> FastPath:
     stop_check = getattr(getattr(server, "_websock_server", None), "_server_thread", None) is not None
     wakes = _buffer_layout_ok()
     result = FastPath(poses, meshes, stop_check, hints, wakes, nodes, pose_setters, casts, serialization, gui_ids,
-                      compressors)
+                      compressors, fragments)
     if result.on:
         log.info("viser %s: fast path on (node poses, shared meshes, stop check, type hints per class, one wake "
                  "per broadcast, followers behind skipped, scene nodes by name, pose setters without np.allclose, "
                  "property casts, plain fields serialized at once, GUI ids without a system call, one zstd "
-                 "compressor per thread)",
+                 "compressor per thread, large arrays sent as fragments)",
                  viser.__version__)
     else:
         off = [name for name, ok in (("node poses via _queue_scene_message", poses),
@@ -642,7 +739,8 @@ def self_test(server) -> FastPath:
                                      ("property casts with the array hints built once", casts),
                                      ("plain message fields serialized at once", serialization),
                                      ("GUI ids counted, not drawn from os.urandom", gui_ids),
-                                     ("one zstd compressor per thread, not per tab", compressors)) if not ok]
+                                     ("one zstd compressor per thread, not per tab", compressors),
+                                     ("large arrays sent as websocket fragments, not joined", fragments)) if not ok]
         log.warning("viser %s: fast path OFF for %s - app/viser_internals.py falls back to the public API "
                     "(slower per update, more memory per tab)", viser.__version__, ", ".join(off))
     return result

@@ -373,6 +373,61 @@ def test_connections_share_one_compressor_per_thread_and_every_tab_still_decodes
     assert [html_of(c) for c in wire] == texts
 
 
+def test_a_window_with_large_arrays_goes_as_fragments_and_arrives_whole(server, monkeypatch, wire_loop):
+    """With ``fragmented_sends`` a tab's window that carries a large mesh is sent as websocket
+    fragments (the large arrays uncopied); the tab's client gets every array exactly, and the small
+    windows after it (a pose) still arrive."""
+    import asyncio  # noqa: PLC0415
+    import functools  # noqa: PLC0415
+
+    import numpy as np  # noqa: PLC0415
+
+    from tests.support import viser_wire  # noqa: PLC0415
+
+    assert viser_internals.fragmented_sends()
+    assert viser_internals.fragmented_sends()  # idempotent
+    sent_as = []
+    fragments = viser_internals._fragments
+    monkeypatch.setattr(viser_internals, "_fragments", lambda parts: sent_as.append(fragments(parts)) or sent_as[-1])
+    monkeypatch.setattr(viser_wire, "decode_frame", functools.partial(viser_wire.decode_frame, resolve_buffers=True))
+    rng = np.random.default_rng(11)
+    big_v = rng.random((30_000, 3), dtype=np.float32)                      # 360 KB
+    big_f = rng.integers(0, 30_000, size=(20_000, 3)).astype(np.uint32)    # 240 KB
+    small_v = rng.random((5, 3), dtype=np.float32)
+    small_f = np.array([[0, 1, 2], [2, 3, 4]], np.uint32)
+    nodes = []
+
+    def build(client) -> None:
+        nodes.append(client.scene.add_mesh_simple("/frag/big", big_v, big_f))
+        client.scene.add_mesh_simple("/frag/small", small_v, small_f)
+
+    server.on_client_connect(build)
+    loop, stack, url = wire_loop
+
+    def mesh_of(client, name):
+        found = [m for m in client.messages if m.get("type") == "MeshMessage" and m.get("name") == name]
+        return found[-1]["props"] if found else None
+
+    async def open_one():
+        client = await stack.enter_async_context(viser_wire.WireClient.connect(url))
+        await client.wait_until(lambda cl: mesh_of(cl, "/frag/big") is not None and mesh_of(cl, "/frag/small")
+                                is not None, timeout=30)
+        nodes[-1].position = (0.25, 0.5, 0.75)  # a small window afterwards, in one frame
+        await client.wait_until(lambda cl: any(m.get("type") == "SetPositionMessage" and m.get("name") == "/frag/big"
+                                               for m in cl.messages), timeout=30)
+        return client
+
+    client = asyncio.run_coroutine_threadsafe(open_one(), loop).result(60)
+    for name, v, f in (("/frag/big", big_v, big_f), ("/frag/small", small_v, small_f)):
+        props = mesh_of(client, name)
+        assert np.array_equal(np.asarray(props["vertices"]).reshape(-1, 3), v), name
+        assert np.array_equal(np.asarray(props["faces"]).reshape(-1, 3), f), name
+    assert sent_as, "the window with the large mesh was joined, not fragmented"
+    sizes = [len(memoryview(p).cast("B")) for p in sent_as[0]]
+    assert {big_v.nbytes, big_f.nbytes} <= set(sizes), sizes  # the large arrays as fragments of their own
+    assert all(any(len(memoryview(p).cast("B")) >= viser_internals.FRAGMENT_BYTES for p in parts) for parts in sent_as)
+
+
 def test_set_node_pose_sends_only_the_part_of_the_pose_that_changed(server):
     """A frame turned in place (a revolute joint with a_i = 0) gets one orientation message and no
     position message; a move gets both; the handle reads the new pose either way."""
