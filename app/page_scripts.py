@@ -267,10 +267,12 @@ _RATIO = ("const st = window.__dhRatioReport = window.__dhRatioReport || {last: 
           " if (!st.timer) st.timer = setInterval(() => {"
           " const c = [...document.querySelectorAll('canvas')].reduce((a, b) => !a || b.width > a.width ? b : a, null);"
           " if (!c || !c.clientWidth) return;"
-          " if (st.soft === undefined) { const gl = c.getContext('webgl2') || c.getContext('webgl'); if (gl) {"
+          " if (st.soft === undefined) { st.soft = false;"  # a context of its own: never the viewer's canvas
+          " const gl = document.createElement('canvas').getContext('webgl'); if (gl) {"
           " const info = gl.getExtension('WEBGL_debug_renderer_info');"
           " const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER)).toLowerCase();"
-          " st.soft = SOFTWARE.some(s => name.includes(s)); } }"
+          " st.soft = SOFTWARE.some(s => name.includes(s));"
+          " const lose = gl.getExtension('WEBGL_lose_context'); if (lose) lose.loseContext(); } }"
           " const ratio = String(Math.round(1000 * c.width / c.clientWidth) / 1000) + (st.soft ? ' software' : '');"
           " if (ratio === st.last) return;"
           + _TYPE_INTO_FIELD.replace("VALUE", "ratio") + " st.last = ratio; }, 500);")
@@ -286,8 +288,10 @@ def report_pixel_ratio_html(uuid: str) -> str:
     width: viser's camera reports the canvas size in buffer pixels, and viser caps and lowers the
     ratio under load, so it is not ``window.devicePixelRatio``), written into the (hidden) text
     field ``uuid`` as typing would, once the canvas is there and whenever it changes; checked
-    every 0.5 s.  The ratio is followed by `` software`` when the canvas' WebGL renderer is one of
-    :data:`SOFTWARE_RENDERERS` (read once): "1.5" or "1 software", see :func:`parse_canvas_report`.
+    every 0.5 s.  The ratio is followed by `` software`` when the page's WebGL renderer is one of
+    :data:`SOFTWARE_RENDERERS`: "1.5" or "1 software", see :func:`parse_canvas_report`.  The
+    renderer is read once, from a throw-away context of its own (asking the viewer's canvas could
+    make its context before viser does, with other attributes), then released.
 
     >>> "clientWidth" in report_pixel_ratio_html("abc")
     True
