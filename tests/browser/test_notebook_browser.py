@@ -148,9 +148,12 @@ def _wait_for_derivation(page, selector: str, title: str) -> None:
     try:
         page.wait_for_function(done, arg=selector, timeout=WAIT_MS)
     except Exception as exc:  # noqa: BLE001 - the timeout, with what a person would have seen
+        selected = page.evaluate("() => [...document.querySelectorAll('[role=tab][aria-selected=true]')]"
+                                 ".map(t => t.innerText)")
         raise AssertionError(f"{title}: no result within {WAIT_MS / 1000:g} s; the page shows: "
                              f"{text_containing(page, 'deriving') or text_containing(page, title)!r}; "
-                             f"status line: {text_containing(page, 'Deriving')!r}") from exc
+                             f"status line: {text_containing(page, 'Deriving') or text_containing(page, 'Ready')!r}; "
+                             f"tabs selected: {selected}") from exc
     failure = text_containing(page, "failed:")
     assert page.locator(selector).count() > 0, f"{title}: the derivation failed: {failure!r}"
 
