@@ -164,6 +164,11 @@ def test_ur5_symbolic_T_and_J_are_fully_readable(planar_app, new_page):
     choose_option(page, "Robot", "ur5")
     wait_slider_count(page, 6)
     open_tab(page, "Matrices")
+    # The DH table comes from the background a moment after the tab opens and pushes the button down:
+    # a person clicks once the page stands still (a forced click at the old spot hit the numbers above).
+    page.wait_for_function("() => [...document.querySelectorAll('.dh-title')].some(t => t.innerText.startsWith("
+                           "'DH table') && t.parentElement.querySelector('.dh-math table, .dh-math math'))",
+                           timeout=WAIT_MS)
     click_button(page, "Derive symbolic Aᵢ, T, J")
     _wait_for_derivation(page, "[data-name=symbolic-J] math", "Symbolic")
     boxes = page.evaluate("""() => [...document.querySelectorAll('[data-name=symbolic-T], [data-name=symbolic-J]')]
