@@ -4,10 +4,11 @@ Scene tree (slash paths; a child's pose is relative to its parent):
 
     /robots/<name>                      root, at the world origin, turned so gravity points down
     /robots/<name>/frame0               DH frame 0 (the base: T_0_0, never moves)
-    .../frame0/frame1/.../frame<i>      DH frame i nested in frame i-1, pose A_i (see frame_path)
-        .../axes                        x red, y green, z blue (the DH frame overlay)
+    .../frame0/frame1/.../frame<i>      DH frame i nested in frame i-1, pose A_i (see frame_path); its
+                                        own axes, x red, y green, z blue, are the DH frame overlay
         .../label                       "{i}"
-        .../mesh/<part>                 real meshes (UR5) or primitives (joint cylinder, links)
+        .../<part>                      real meshes (UR5, each part's pose in frame i baked into its
+                                        vertices) or primitives (joint cylinder, links, tool)
         .../zaxis                       a long line along z_i (shown to explain a singularity)
         .../dh_d, dh_d_label            d_{i+1} along z_i      (the "DH parameters of row i+1" overlay)
         .../dh_a, dh_a_label            a_i along x_i          (same overlay, row i)
@@ -96,8 +97,8 @@ _MESH_LOCK = threading.Lock()
 
 
 def mesh_arrays(arm: robots.Robot) -> tuple[tuple, ...]:
-    """Per mesh part: (frame index, node name, float32 vertices, uint32 faces, colour, wxyz, position),
-    converted once and shared by every tab (a UR5 is ~1.9 MB of arrays).  Locked, so that tabs
+    """Per mesh part: (frame index, node name, float32 vertices (V, 3) in DH frame i's coordinates,
+    uint32 faces (F, 3), colour), converted once and shared by every tab (a UR5 is ~1.9 MB of arrays).  Locked, so that tabs
     connecting at once (and the start-up warm-up) share one copy instead of each loading its own."""
     with _MESH_LOCK:
         return _mesh_arrays_once(arm)
@@ -110,12 +111,14 @@ def _mesh_arrays_once(arm: robots.Robot) -> tuple[tuple, ...]:
         color = tuple((p.color or (180, 180, 180, 255))[:3])
         # The file's greys are very dark under viser's lights: lift them a little.
         color = tuple(int(min(255, 60 + 0.9 * c)) for c in color)
-        vertices = np.ascontiguousarray(p.mesh.vertices, dtype=np.float32)
+        T = np.asarray(p.T_frame_mesh, dtype=float)
+        vertices = np.ascontiguousarray(np.asarray(p.mesh.vertices, dtype=float) @ T[:3, :3].T + T[:3, 3], dtype=np.float32)
         faces = np.ascontiguousarray(p.mesh.faces, dtype=np.uint32)
+        if np.linalg.det(T[:3, :3]) < 0:  # a mirroring pose turns the triangles inside out: turn them back
+            faces = np.ascontiguousarray(faces[:, ::-1])
         vertices.flags.writeable = False
         faces.flags.writeable = False
-        out.append((p.frame_index, _safe(p.name), vertices, faces, color, quat_wxyz(p.T_frame_mesh),
-                    tuple(float(x) for x in p.T_frame_mesh[:3, 3])))
+        out.append((p.frame_index, _safe(p.name), vertices, faces, color))
     return tuple(out)
 
 
@@ -298,8 +301,7 @@ class RobotScene:
     arm: robots.Robot
     root: object
     frames: list
-    """N + 1 frame nodes (index = DH frame)."""
-    axes: list
+    """N + 1 frame nodes (index = DH frame); each shows its own axes while the frames overlay is on."""
     labels: list
     parts: list[list]
     """Per frame: the mesh/primitive handles attached to it."""
@@ -359,8 +361,8 @@ class RobotScene:
         (False: leave as is)."""
         if frames is not None:
             self.frame_visible = frames
-            for h in self.axes:
-                h.visible = frames
+            for h in self.frames:
+                h.show_axes = frames
         if labels is not None:
             self.label_visible = labels
             for h in self.labels:
@@ -455,15 +457,14 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
     axes_radius = axes_length / 22.0
     r = arm.visual.link_radius if arm.visual.urdf is None else 0.03
     root = scene.add_frame(prefix, show_axes=False, wxyz=quat_wxyz(world_rotation(arm)))
-    frames, axes, labels, parts = [], [], [], []
+    frames, labels, parts = [], [], []
     base_colors: dict[int, tuple[int, int, int]] = {}
     N = len(arm.dh)
     for i in range(N + 1):
         path = frame_path(prefix, i)
         wxyz, position = (quat_wxyz(T0[0]), tuple(T0[0][:3, 3])) if i == 0 else local_frame_pose(T0, i)
-        frames.append(scene.add_frame(path, show_axes=False, wxyz=wxyz, position=position))
-        axes.append(scene.add_frame(f"{path}/axes", axes_length=axes_length, axes_radius=axes_radius,
-                                    origin_radius=axes_radius * 1.6))
+        frames.append(scene.add_frame(path, axes_length=axes_length, axes_radius=axes_radius,
+                                      origin_radius=axes_radius * 1.6, wxyz=wxyz, position=position))
         # Odd and even frames put their label on opposite sides of the origin: consecutive frames
         # that sit close together (the UR5's {4} and {5}) keep readable labels.
         side = 1.0 if i % 2 == 0 else -1.0
@@ -474,16 +475,15 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
 
     mesh_parts = mesh_arrays(arm)
     if mesh_parts:
-        handles = add_shared_meshes(scene, [(f"{frame_path(prefix, frame_index)}/mesh/{name}", vertices, faces,
-                                             {"color": color, "wxyz": wxyz, "position": position})
-                                            for frame_index, name, vertices, faces, color, wxyz, position in mesh_parts])
-        for h, (frame_index, *_rest, color, _wxyz, _position) in zip(handles, mesh_parts):
+        handles = add_shared_meshes(scene, [(f"{frame_path(prefix, frame_index)}/{name}", vertices, faces, {"color": color})
+                                            for frame_index, name, vertices, faces, color in mesh_parts])
+        for h, (frame_index, *_rest, color) in zip(handles, mesh_parts):
             parts[frame_index].append(h)
             base_colors[id(h)] = color
     else:
         _add_primitives(scene, arm, prefix, r, parts, base_colors)
 
-    return RobotScene(arm, root, frames, axes, labels, parts, base_colors, z_lines=[None] * N,
+    return RobotScene(arm, root, frames, labels, parts, base_colors, z_lines=[None] * N,
                       dh_overlays=[[] for _ in range(N)], uses_meshes=bool(mesh_parts), scene=scene, prefix=prefix)
 
 
@@ -562,13 +562,13 @@ def _add_primitives(scene, arm, prefix, r, parts, base_colors) -> None:
     for i, row in enumerate(arm.dh, start=1):
         # Joint i: a cylinder along z_{i-1} at o_{i-1}, or a rail for a prismatic joint.
         if row.joint == "R":
-            h = scene.add_cylinder(f"{frame_path(prefix, i - 1)}/mesh/joint{i}", radius=1.5 * r, height=4.0 * r,
+            h = scene.add_cylinder(f"{frame_path(prefix, i - 1)}/joint{i}", radius=1.5 * r, height=4.0 * r,
                                    color=JOINT_COLOR)
             parts[i - 1].append(h)
             base_colors[id(h)] = JOINT_COLOR
         elif row.joint == "P":
             top = row.d + (row.limits[1] if row.limits else 0.0)
-            h = scene.add_cylinder(f"{frame_path(prefix, i - 1)}/mesh/rail{i}", radius=0.6 * r, height=max(abs(top), 1e-3),
+            h = scene.add_cylinder(f"{frame_path(prefix, i - 1)}/rail{i}", radius=0.6 * r, height=max(abs(top), 1e-3),
                                    color=JOINT_COLOR, position=(0.0, 0.0, top / 2.0), opacity=0.6)
             parts[i - 1].append(h)
             base_colors[id(h)] = JOINT_COLOR
@@ -583,13 +583,13 @@ def _add_primitives(scene, arm, prefix, r, parts, base_colors) -> None:
             mid, wxyz, length = _segment_pose(p0, p1)
             if length < 1e-6:
                 continue
-            h = scene.add_cylinder(f"{frame_path(prefix, i)}/mesh/link{i}_{k}", radius=r, height=length, color=LINK_COLOR,
+            h = scene.add_cylinder(f"{frame_path(prefix, i)}/link{i}_{k}", radius=r, height=length, color=LINK_COLOR,
                                    wxyz=wxyz, position=mid)
             parts[i].append(h)
             base_colors[id(h)] = LINK_COLOR
     # The tool: a small sphere at the last frame.
     N = len(arm.dh)
-    h = scene.add_icosphere(f"{frame_path(prefix, N)}/mesh/tool", radius=1.2 * r, color=(220, 80, 60))
+    h = scene.add_icosphere(f"{frame_path(prefix, N)}/tool", radius=1.2 * r, color=(220, 80, 60))
     parts[N].append(h)
     base_colors[id(h)] = (220, 80, 60)
 

@@ -238,7 +238,7 @@ def test_robot_switch_buttons_overlays_and_ik_drag():
 
             s.set_overlays(frames=False, labels=False, dh_row=2)
             sc = s.robot_scene
-            assert not any(h.visible for h in sc.axes) and not any(h.visible for h in sc.labels)
+            assert not any(h.show_axes for h in sc.frames) and not any(h.visible for h in sc.labels)
             assert all(h.visible for h in sc.dh_overlays[1]) and not any(h.visible for h in sc.dh_overlays[0])
             overlays = s.views["overlays"]
             assert overlays.frames.value is False and overlays.dh_row.value == "row 2"

@@ -454,7 +454,7 @@ def test_a_ur5_tab_keeps_no_private_copy_of_the_meshes():
                 await wire_load.wait_sliders(a, 6, timeout=60.0)
                 await wire_load.wait_sliders(b, 6, timeout=60.0)
                 sessions = await _wait_session(app, 2)
-                cached = {f"{frame_path('/robots/ur5', i)}/mesh/{name}": (v, f)
+                cached = {f"{frame_path('/robots/ur5', i)}/{name}": (v, f)
                           for i, name, v, f, *_ in mesh_arrays(sessions[0].robot)}
                 for s in sessions:
                     handles = [h for group in s.robot_scene.parts for h in group
