@@ -408,7 +408,87 @@ def fast_serialization() -> bool:
         wire._prepare_for_serialization = original
         return False
     _fast_prepare_for_serialization.viser_original = original  # the tests compare the two
+    _install_message_serializer(wire, kind_of)
     return True
+
+
+def _install_message_serializer(wire, kind_of) -> None:
+    """Replace ``Message.as_serializable_dict`` (viser: every field of every message through
+    ``_prepare_for_serialization``, a props dataclass field by field again: ~20 % of the server's
+    CPU while a class connects, py-spy) by one that walks a plan made once per message class and
+    answers the plain fields itself, inside a props object too; anything else still goes through
+    ``_prepare_for_serialization``.  :func:`self_test` compares it with viser's on real messages."""
+    message_class = getattr(wire, "Message", None)
+    original = getattr(message_class, "as_serializable_dict", None)
+    if original is None or getattr(original, "__name__", "") == "_fast_as_serializable_dict":
+        return
+    if not all(hasattr(wire, name) for name in ("get_type_hints_cached", "wire_field_names")):
+        return
+    import typing  # noqa: PLC0415
+
+    plans: dict = {}
+    plain = _PLAIN_VALUE_TYPES
+
+    def plan_of(cls) -> tuple:
+        hints = wire.get_type_hints_cached(cls)
+        return tuple((name, hints[name], kind_of(hints[name])) for name in wire.wire_field_names(cls))
+
+    def any_value(value, binary_buffers):
+        kind = type(value)
+        if kind in plain:
+            return value
+        if kind is tuple and all(type(v) in plain for v in value):
+            return value
+        return wire._prepare_for_serialization(value, typing.Any, binary_buffers)
+
+    def _fast_as_serializable_dict(self, binary_buffers=None):
+        cls = type(self)
+        plan = plans.get(cls)
+        if plan is None:
+            plan = plans[cls] = plan_of(cls)
+        out = {}
+        for name, hint, kind in plan:
+            value = getattr(self, name)
+            if type(value) in plain:
+                if kind is None:
+                    out[name] = value
+                    continue
+                if kind is not False:
+                    out[name] = kind(value)
+                    continue
+            elif kind is False and hasattr(value, "__dict__"):  # a props dataclass: viser serializes vars()
+                out[name] = {k: any_value(v, binary_buffers) for k, v in vars(value).items()}
+                continue
+            out[name] = wire._prepare_for_serialization(value, hint, binary_buffers)
+        out["type"] = cls.__name__
+        return out
+
+    _fast_as_serializable_dict.viser_original = original
+    message_class.as_serializable_dict = _fast_as_serializable_dict
+
+
+def serializes_as_viser(messages) -> bool:
+    """Whether the installed ``as_serializable_dict`` gives viser's own answer (same dict, same binary
+    buffers) for each of ``messages``; if not, viser's own is put back.  True when none is installed."""
+    from viser.infra import _messages as wire  # noqa: PLC0415
+
+    ours = wire.Message.as_serializable_dict
+    original = getattr(ours, "viser_original", None)
+    if original is None:
+        return True
+    try:
+        for message in messages:
+            mine, theirs = [], []
+            a, b = ours(message, mine), original(message, theirs)
+            if repr(a) != repr(b) or [bytes(x) for x in mine] != [bytes(x) for x in theirs]:
+                log.debug("fast message serialization differs for %r", type(message).__name__)
+                break
+        else:
+            return True
+    except Exception:  # noqa: BLE001 - a viser laid out differently: keep its own
+        log.debug("fast message serialization: a sample failed", exc_info=True)
+    wire.Message.as_serializable_dict = original
+    return False
 
 
 def fast_gui_ids() -> bool:
@@ -716,6 +796,10 @@ def self_test(server) -> FastPath:
                         and type(m).__name__ == "MeshMessage"]
         meshes = mesh._impl.props.vertices is v and mesh._impl.props.faces is f and len(sent) == 1 \
             and sent[0].props.vertices is v and sent[0].props.faces is f
+        if serialization:  # every kind of message made so far: scene nodes, poses, a mesh, the theme...
+            with buffer.buffer_lock:
+                queued = list(buffer.message_from_id.values())
+            serialization = bool(queued) and serializes_as_viser(queued)
         mesh.remove()
     except Exception:  # noqa: BLE001 - a self-test must never stop the app
         log.debug("viser self-test failed", exc_info=True)

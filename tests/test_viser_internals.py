@@ -209,7 +209,8 @@ def test_fast_prop_casts_give_viser_s_answers(server):
 def test_fast_serialization_gives_viser_s_bytes(server):
     """Every message of a scene and a GUI like a tab's (frames, a mesh, labels, lines, sliders,
     dropdowns, HTML, folders, tabs, and updates to them) serializes to the same bytes, and the same
-    binary buffers, through the faster ``_prepare_for_serialization`` as through viser's own."""
+    binary buffers, through the faster ``_prepare_for_serialization`` and ``as_serializable_dict``
+    as through viser's own."""
     import msgspec  # noqa: PLC0415
     import numpy as np  # noqa: PLC0415
     from viser.infra import _messages as wire  # noqa: PLC0415
@@ -219,6 +220,8 @@ def test_fast_serialization_gives_viser_s_bytes(server):
     fast = wire._prepare_for_serialization
     theirs = fast.viser_original
     assert fast.__name__ == "_fast_prepare_for_serialization"
+    whole = wire.Message.as_serializable_dict
+    assert whole.__name__ == "_fast_as_serializable_dict"
     made = [
         server.scene.add_frame("/ser/frame", axes_length=0.2, position=(0.1, 0.2, 0.3), wxyz=(0.0, 1.0, 0.0, 0.0)),
         server.scene.add_mesh_simple("/ser/frame/mesh", np.random.default_rng(0).random((8, 3), dtype=np.float32),
@@ -249,7 +252,7 @@ def test_fast_serialization_gives_viser_s_bytes(server):
             mine = msgspec.msgpack.encode(message.as_serializable_dict(mine_buffers))
             wire._prepare_for_serialization = theirs
             try:
-                expected = msgspec.msgpack.encode(message.as_serializable_dict(their_buffers))
+                expected = msgspec.msgpack.encode(whole.viser_original(message, their_buffers))
             finally:
                 wire._prepare_for_serialization = fast
             assert mine == expected, type(message).__name__
@@ -260,6 +263,60 @@ def test_fast_serialization_gives_viser_s_bytes(server):
             handle.remove()
         folder.remove(), tabs.remove()
     assert {"FrameMessage", "MeshMessage", "LabelMessage", "GuiSliderMessage", "GuiHtmlMessage"} <= kinds
+
+
+def test_a_ur5_tab_s_messages_serialize_as_viser_s(wire_loop, monkeypatch):
+    """Every message the app sends a real UR5 tab as it connects (its whole GUI and scene)
+    serializes to viser's own bytes and binary buffers through the fast ``as_serializable_dict``."""
+    import asyncio  # noqa: PLC0415
+
+    import msgspec  # noqa: PLC0415
+    from viser.infra import _messages as wire  # noqa: PLC0415
+
+    from app.server import start  # noqa: PLC0415
+    from tests.support import wire_load  # noqa: PLC0415
+
+    app = start("127.0.0.1", 0, "ur5")
+    try:
+        ours = wire.Message.as_serializable_dict
+        assert ours.__name__ == "_fast_as_serializable_dict"
+        sent = []
+
+        def recording(message, binary_buffers=None):
+            sent.append(message)
+            return ours(message, binary_buffers)
+
+        monkeypatch.setattr(wire.Message, "as_serializable_dict", recording)
+        loop, stack, _url = wire_loop
+        url = f"http://127.0.0.1:{app.server.get_port()}"
+
+        async def connect():
+            client = await stack.enter_async_context(wire_load.TimedClient.connect(url))
+            await wire_load.wait_sliders(client, 6, timeout=60.0)
+            await wire_load.wait_built([client])
+
+        asyncio.run_coroutine_threadsafe(connect(), loop).result(120)
+        monkeypatch.setattr(wire.Message, "as_serializable_dict", ours)
+        theirs = ours.viser_original
+        prepare = wire._prepare_for_serialization
+        kinds = set()
+        for message in sent:
+            mine, their = [], []
+            a = msgspec.msgpack.encode(ours(message, mine))
+            wire._prepare_for_serialization = prepare.viser_original
+            try:
+                b = msgspec.msgpack.encode(theirs(message, their))
+            finally:
+                wire._prepare_for_serialization = prepare
+            assert a == b, type(message).__name__
+            assert [bytes(x) for x in mine] == [bytes(x) for x in their]
+            kinds.add(type(message).__name__)
+        assert viser_internals.serializes_as_viser(sent)
+        assert {"MeshMessage", "FrameMessage", "LabelMessage", "GuiSliderMessage", "GuiDropdownMessage",
+                "SetSceneNodeVisibilityMessage", "SetPositionMessage", "GuiHtmlMessage"} <= kinds, kinds
+        assert len(sent) > 150
+    finally:
+        app.shutdown()
 
 
 def test_gui_ids_are_unique_and_shaped_like_uuids(server):
