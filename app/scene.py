@@ -98,7 +98,8 @@ _MESH_LOCK = threading.Lock()
 
 def mesh_arrays(arm: robots.Robot) -> tuple[tuple, ...]:
     """Per mesh part: (frame index, node name, float32 vertices (V, 3) in DH frame i's coordinates,
-    uint32 faces (F, 3), colour), converted once and shared by every tab (a UR5 is ~1.9 MB of arrays).  Locked, so that tabs
+    uint16 faces (F, 3) (uint32 past 65536 vertices), colour), converted once and shared by every tab
+    (a UR5 is ~1.3 MB of arrays).  Locked, so that tabs
     connecting at once (and the start-up warm-up) share one copy instead of each loading its own."""
     with _MESH_LOCK:
         return _mesh_arrays_once(arm)
@@ -113,7 +114,9 @@ def _mesh_arrays_once(arm: robots.Robot) -> tuple[tuple, ...]:
         color = tuple(int(min(255, 60 + 0.9 * c)) for c in color)
         T = np.asarray(p.T_frame_mesh, dtype=float)
         vertices = np.ascontiguousarray(np.asarray(p.mesh.vertices, dtype=float) @ T[:3, :3].T + T[:3, 3], dtype=np.float32)
-        faces = np.ascontiguousarray(p.mesh.faces, dtype=np.uint32)
+        # Indices as uint16 when they fit (every UR5 part): half the bytes of the largest arrays a
+        # tab receives; the page indexes its geometry with whatever integer type arrives.
+        faces = np.ascontiguousarray(p.mesh.faces, dtype=np.uint16 if len(vertices) <= 65536 else np.uint32)
         if np.linalg.det(T[:3, :3]) < 0:  # a mirroring pose turns the triangles inside out: turn them back
             faces = np.ascontiguousarray(faces[:, ::-1])
         vertices.flags.writeable = False

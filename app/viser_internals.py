@@ -13,7 +13,7 @@ clearly whether the fast path is on:
   presenter's broadcaster with 200 followers): writes ``handle._impl.value`` and queues
   ``GuiUpdateMessage`` as viser's setter does.
 * :func:`add_shared_meshes` - a tab's meshes use the arrays made once for every tab (viser copies
-  them twice per node: ~1.9 MB per UR5 tab): each is made with a one-triangle stand-in, then its
+  them twice per node: ~1.4 MB per UR5 tab): each is made with a one-triangle stand-in, then its
   ``_impl.props`` and its still-queued ``MeshMessage`` get the shared arrays.
 * :func:`gui_uuid` - the wire id of a GUI element (``handle._impl.uuid``), which the browser puts
   in ``<label for=...>``: the classroom view masks the presenter token's field by it.
@@ -135,10 +135,10 @@ def show_gui_value(handle, value) -> bool:
 
 def add_shared_meshes(scene, meshes) -> list:
     """Add meshes whose arrays are made once for every tab: ``meshes`` are (name, vertices, faces,
-    keyword arguments of ``scene.add_mesh_simple``) tuples, the arrays float32 (V, 3) and uint32
-    (F, 3), read-only.  Returns the handles, in order.
+    keyword arguments of ``scene.add_mesh_simple``) tuples, the arrays float32 (V, 3) and uint16 or
+    uint32 (F, 3), read-only (viser's setters would widen uint16 indices; the page takes either).  Returns the handles, in order.
 
-    viser copies a mesh's arrays twice for each node it makes (~1.9 MB per UR5 tab, and a compare to
+    viser copies a mesh's arrays twice for each node it makes (~1.4 MB per UR5 tab, and a compare to
     share them again afterwards).  Here each node is made with a one-triangle stand-in inside one
     message group, then the handle and its still-queued creation message are pointed at the shared
     arrays (``_impl.props`` and the ``MeshMessage`` in the tab's message buffer).  A mesh whose
@@ -563,8 +563,11 @@ def shared_compressors() -> bool:
     return True
 
 
-FRAGMENT_BYTES = 64 * 1024
-"""A part of a websocket message at least this long is sent as a fragment of its own, not copied."""
+FRAGMENT_BYTES = 4 * 1024
+"""A part of a websocket message at least this long is sent as a fragment of its own, not copied.
+Small, so that nearly all of a tab's mesh bytes go uncopied: at 64 KB, the UR5's smaller parts were
+joined into a fresh block of some hundred KB per tab, mapped and faulted in page by page (~7 % of
+the server's samples while 120 tabs connected, py-spy); each fragment costs a websocket frame header."""
 
 
 def _fragments(parts: list) -> list:
@@ -575,7 +578,7 @@ def _fragments(parts: list) -> list:
     >>> import numpy as np
     >>> big = np.zeros((FRAGMENT_BYTES // 4, 2), np.float32)
     >>> [len(f) for f in _fragments([b"ab", b"c", big.data, b"d"])]
-    [3, 131072, 1]
+    [3, 8192, 1]
     """
     out: list = []
     small: list = []
@@ -594,7 +597,7 @@ def _fragments(parts: list) -> list:
 
 
 def fragmented_sends() -> bool:
-    """Send a window that carries large arrays (a tab's meshes: ~1.9 MB for the UR5) as websocket
+    """Send a window that carries large arrays (a tab's meshes: ~1.4 MB for the UR5) as websocket
     fragments instead of joining it into one bytes object first.
 
     viser 1.1's ``_infra._message_producer`` joins the whole window (``b"".join(parts)``) and

@@ -441,7 +441,7 @@ def test_derivation_over_its_time_limit_is_stopped_says_so_and_other_tabs_keep_f
 
 def test_a_ur5_tab_keeps_no_private_copy_of_the_meshes():
     """Every tab's mesh handles point at the arrays cached once per process (viser would keep a
-    private copy per tab: ~1.9 MB for the UR5)."""
+    private copy per tab: ~1.4 MB for the UR5)."""
     from app.scene import mesh_arrays
     from app.server import start
 

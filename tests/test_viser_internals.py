@@ -314,7 +314,7 @@ def test_a_ur5_tab_s_messages_serialize_as_viser_s(wire_loop, monkeypatch):
         assert viser_internals.serializes_as_viser(sent)
         assert {"MeshMessage", "FrameMessage", "LabelMessage", "GuiSliderMessage", "GuiDropdownMessage",
                 "SetSceneNodeVisibilityMessage", "SetPositionMessage", "GuiHtmlMessage"} <= kinds, kinds
-        assert len(sent) > 150
+        assert sum(type(m).__name__ == "MeshMessage" and m.name.startswith("/robots/ur5/") for m in sent) == 24
     finally:
         app.shutdown()
 
