@@ -16,6 +16,10 @@ Scene tree (slash paths; a child's pose is relative to its parent):
 The z-axis lines and the DH-parameter overlays are hidden until asked for, and most tabs never ask:
 they are made the first time they are shown (:meth:`RobotScene.show_z_lines`,
 :meth:`RobotScene.set_overlays`), which keeps a tab quick to connect (a UR5 tab is ~30 nodes fewer).
+For the same reason a frame draws its axes itself, the mesh parts hang from the frames directly with
+their poses in their vertices, and a new tab's frame labels wait until its page has loaded
+(``build_robot_scene(with_labels=False)``, :meth:`RobotScene.redraw_labels`): each node is three or
+four messages to every tab that connects.
 
 Frame i's own pose is A_i = (T_0^{i-1})^-1 T_0^i, which depends on joint i's variable alone: moving
 joint k re-sends one pose, frame k's (the children follow in the browser), instead of frames k..N.  The tree belongs to the tab's
@@ -37,7 +41,7 @@ import robots
 from .label_layout import LabelSpot
 from .viser_internals import add_shared_meshes, scene_nodes, set_node_pose
 
-__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "frame_keys", "frame_path", "is_label",
+__all__ = ["RobotScene", "build_robot_scene", "camera_pose", "frame_camera", "frame_keys", "frame_labels", "frame_path", "is_label",
            "label_spots", "local_frame_pose", "quat_matrix", "quat_wxyz", "reach", "redrawn_label", "world_rotation"]
 
 log = logging.getLogger(__name__)
@@ -324,6 +328,8 @@ class RobotScene:
     """The viser scene the tree is in (client.scene): the lazily made nodes go there."""
     prefix: str = ""
     """The tree's root path."""
+    labels_drawn: bool = True
+    """False while the frame labels wait for the page (``build_robot_scene(with_labels=False)``)."""
     _sent: list = field(default_factory=list)
     """The key of the last pose sent per frame (its joint variable), to skip unchanged frames."""
 
@@ -346,11 +352,16 @@ class RobotScene:
                 set_node_pose(frames[i], *pose_of(i))
 
     def redraw_labels(self, scene) -> None:
-        """Send the tree's labels ({i} and the DH parameters) again.  viser 1.1's page drops the 3D
-        labels that reach it while it is still starting (its label manager is not mounted yet: every
-        frame label was missing after a fast connect); the session calls this once the page reports
-        that it has loaded (``Session.tab_shown``)."""
-        self.labels = [redrawn_label(scene, h) for h in self.labels]
+        """Send the tree's labels ({i} and the DH parameters) again, or draw the frame labels for the
+        first time if the tree was built without them.  viser 1.1's page drops the 3D labels that
+        reach it while it is still starting (its label manager is not mounted yet: every frame label
+        was missing after a fast connect); the session calls this once the page reports that it has
+        loaded (``Session.tab_shown``)."""
+        if not self.labels_drawn:
+            self.labels = frame_labels(scene, self.arm, self.prefix, visible=self.label_visible)
+            self.labels_drawn = True
+        else:
+            self.labels = [redrawn_label(scene, h) for h in self.labels]
         # the DH overlays made so far (one made later reaches a page that has loaded)
         self.dh_overlays = [[redrawn_label(scene, h) if is_label(h) else h for h in group] for group in self.dh_overlays]
 
@@ -452,8 +463,10 @@ def _gravity_down(arm: robots.Robot) -> np.ndarray:
     return np.eye(3) + s * K + (1.0 - c) * (K @ K)
 
 
-def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
-    """Add the whole tree for ``arm`` under ``prefix`` to a viser scene (client.scene), once."""
+def build_robot_scene(scene, arm: robots.Robot, prefix: str, *, with_labels: bool = True) -> RobotScene:
+    """Add the whole tree for ``arm`` under ``prefix`` to a viser scene (client.scene), once.
+    ``with_labels=False``: without the frame labels {i}, drawn later by :meth:`RobotScene.redraw_labels`
+    (a tab whose page has not loaded yet would drop them: see there)."""
     T0 = robots.fk(arm, arm.home)
     L = reach(arm)
     axes_length = 0.12 * L
@@ -468,13 +481,9 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
         wxyz, position = (quat_wxyz(T0[0]), tuple(T0[0][:3, 3])) if i == 0 else local_frame_pose(T0, i)
         frames.append(scene.add_frame(path, axes_length=axes_length, axes_radius=axes_radius,
                                       origin_radius=axes_radius * 1.6, wxyz=wxyz, position=position))
-        # Odd and even frames put their label on opposite sides of the origin: consecutive frames
-        # that sit close together (the UR5's {4} and {5}) keep readable labels.
-        side = 1.0 if i % 2 == 0 else -1.0
-        labels.append(scene.add_label(f"{path}/label", "{" + str(i) + "}",
-                                      position=(side * axes_length * 0.15, side * axes_length * 0.15, axes_length * 0.3),
-                                      anchor="bottom-left" if side > 0 else "bottom-right", font_screen_scale=0.9))
         parts.append([])
+    if with_labels:
+        labels = frame_labels(scene, arm, prefix)
 
     mesh_parts = mesh_arrays(arm)
     if mesh_parts:
@@ -487,7 +496,23 @@ def build_robot_scene(scene, arm: robots.Robot, prefix: str) -> RobotScene:
         _add_primitives(scene, arm, prefix, r, parts, base_colors)
 
     return RobotScene(arm, root, frames, labels, parts, base_colors, z_lines=[None] * N,
-                      dh_overlays=[[] for _ in range(N)], uses_meshes=bool(mesh_parts), scene=scene, prefix=prefix)
+                      dh_overlays=[[] for _ in range(N)], uses_meshes=bool(mesh_parts), scene=scene, prefix=prefix,
+                      labels_drawn=with_labels)
+
+
+def frame_labels(scene, arm: robots.Robot, prefix: str, *, visible: bool = True) -> list:
+    """The labels "{i}" of frames 0..N of the tree at ``prefix``, one beside each origin."""
+    axes_length = 0.12 * reach(arm)
+    labels = []
+    for i in range(len(arm.dh) + 1):
+        # Odd and even frames put their label on opposite sides of the origin: consecutive frames
+        # that sit close together (the UR5's {4} and {5}) keep readable labels.
+        side = 1.0 if i % 2 == 0 else -1.0
+        labels.append(scene.add_label(f"{frame_path(prefix, i)}/label", "{" + str(i) + "}",
+                                      position=(side * axes_length * 0.15, side * axes_length * 0.15, axes_length * 0.3),
+                                      anchor="bottom-left" if side > 0 else "bottom-right", font_screen_scale=0.9,
+                                      visible=visible))
+    return labels
 
 
 def _add_z_line(scene, arm: robots.Robot, prefix: str, j: int):

@@ -263,7 +263,7 @@ class App:
         self._trim_soon()
         if self.presenter_state is not None:
             self.presenter_state.wake()  # the presenter may have moved while this tab was being built
-        if session.views.waiting:
+        if session.views.waiting or not session.robot_scene.labels_drawn:
             with self.lock:
                 self._tabs_due[session] = time.monotonic() + UNREPORTED_TABS_S
             self._due_wake.set()

@@ -135,7 +135,7 @@ ORDER = {"robot": 0, "status": 1, "joints": 10, "singularity": 20, "view": 30, "
 UNREPORTED_TABS_S = 30.0
 """A page's script reports the notebook tab it shows once the page has loaded; a tab whose client
 has said nothing this long after it was built (a script, a page whose scripts cannot run) gets every
-waiting notebook tab made (``App`` calls ``Session.make_every_tab``)."""
+waiting notebook tab made and its frame labels drawn (``App`` calls ``Session.make_every_tab``)."""
 
 FIRST_TAB = "Lesson"
 """The notebook's first tab (the Lesson view's): shown when a page opens; the page scripts find the
@@ -504,9 +504,13 @@ class Session:
         self.views.make_waiting(lambda _name, tab: tab == title)
 
     def make_every_tab(self) -> None:
-        """Make every view still waiting for its notebook tab (a client that never says which tab
-        it shows: see ``UNREPORTED_TABS_S``)."""
+        """Make every view still waiting for its notebook tab, and draw the frame labels if they
+        still wait for the page (a client that never says which tab it shows: see ``UNREPORTED_TABS_S``)."""
         self.views.make_waiting(lambda _name, _tab: True)
+        with self.lock:
+            if self._robot_scene is not None and not self._robot_scene.labels_drawn and not self.closed:
+                with self.client.atomic():
+                    self._robot_scene.redraw_labels(self.scene)
 
     add_tab = notebook_tab
 
@@ -562,7 +566,8 @@ class Session:
             with self.client.atomic():
                 if self._robot_scene is not None:
                     self._robot_scene.remove()
-                self._robot_scene = build_robot_scene(self.scene, arm, prefix)
+                # A page that has not loaded yet would drop the frame labels: they wait for its report.
+                self._robot_scene = build_robot_scene(self.scene, arm, prefix, with_labels=self._shown_tab is not None)
                 o = self._overlays
                 self._robot_scene.set_overlays(frames=o.frames, labels=o.labels, meshes=o.meshes, dh_row=None)
                 self._overlays = Overlays(o.frames, o.labels, o.meshes, None)

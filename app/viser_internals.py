@@ -30,7 +30,9 @@ clearly whether the fast path is on:
   (``AssignablePropsBase._cast_value_recursive``, same answers: checked by the self-test).
 * :func:`fast_serialization` - viser prepares every field of every message it sends through
   nine type tests (``_messages._prepare_for_serialization``, ~14 % of the server's CPU while a class
-  connects); this answers a str / None / bool / int / float field by one lookup of its type hint.
+  connects); this answers a str / None / bool / int / float field by one lookup of its type hint,
+  and ``Message.as_serializable_dict`` walks a plan made once per message class, a props object's
+  plain fields answered at once too (:func:`serializes_as_viser` checks it against viser's own).
 * :func:`fast_gui_ids` - viser's GUI ids are ``str(uuid.uuid4())`` (a system call each); this counts
   them after one random uuid4 prefix per process.
 * :func:`shared_compressors` - viser makes a zstd compressor for every tab's connection, whose
@@ -70,7 +72,8 @@ import numpy as np
 
 __all__ = ["FRAGMENT_BYTES", "FastPath", "add_shared_meshes", "behind", "cache_prop_hints", "fast_gui_ids",
            "fast_pose_setters", "fast_prop_casts", "fast_serialization", "fragmented_sends", "gui_uuid", "one_wake",
-           "scene_nodes", "self_test", "server_stopped", "set_node_pose", "shared_compressors", "show_gui_value"]
+           "scene_nodes", "self_test", "serializes_as_viser", "server_stopped", "set_node_pose", "shared_compressors",
+           "show_gui_value"]
 
 log = logging.getLogger("app")
 

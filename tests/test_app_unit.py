@@ -483,6 +483,7 @@ def test_the_labels_a_tab_receives_never_overlap_on_its_screen():
         with _clients(url) as (loop, (c,)):
             _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
             session = next(iter(app.sessions.values()))
+            session.tab_shown("Lesson")  # as the page reports once it has loaded: the frame labels come then
             session.set_overlays(dh_row=1)
             _run(loop, c.wait_until(timeout=20, condition=lambda cl: len(received_labels(cl.messages)) == 8))
             first = {name: {**label, "anchor": label["first_anchor"]}
@@ -600,6 +601,36 @@ def test_notebook_tabs_are_made_when_first_shown_in_that_tab_only(monkeypatch):
             assert lazy["Trajectory"] not in buttons(reporting) and lazy["Trajectory"] not in buttons(other)
 
 
+def test_frame_labels_wait_for_the_page_to_load():
+    """viser's page drops 3D labels that arrive before it has loaded, so a new tab's frame labels
+    {0}..{6} are sent once its page reports a notebook tab; a client that never reports gets them
+    with the waiting tabs (``Session.make_every_tab``, after ``UNREPORTED_TABS_S``)."""
+    from tests.support.scene_chain import received_labels
+
+    def frame_labels(cl):
+        return sorted(label["text"] for name, label in received_labels(cl.messages).items()
+                      if name.startswith("/robots/ur5/") and name.endswith("/label"))
+
+    expected = sorted("{" + str(i) + "}" for i in range(7))
+    with _running(robot="ur5") as (app, url):
+        with _clients(url, 2) as (loop, (a, b)):
+            _wait(lambda: len(app.sessions) == 2 and all(s.ready for s in app.sessions.values()))
+            by_client = {s.client.client_id: s for s in app.sessions.values()}
+            first, second = sorted(by_client.values(), key=lambda s: s.client.client_id)
+            time.sleep(0.5)
+            assert frame_labels(a) == frame_labels(b) == []
+            assert not first.robot_scene.labels_drawn
+            first.tab_shown("Lesson")
+            second.make_every_tab()
+            for c in (a, b):
+                _run(loop, c.wait_until(timeout=20, condition=lambda cl: frame_labels(cl) == expected))
+            first.tab_shown("Matrices")  # a later report draws nothing again
+            second.tab_shown("Lesson")   # a first report after the labels came: drawn again, for a page that has loaded
+            _run(loop, b.wait_until(timeout=20, condition=lambda cl: sum(
+                m.get("type") == "LabelMessage" and str(m.get("name", "")).startswith("/robots/ur5/") for m in cl.messages) == 14))
+            assert first.robot_scene.labels_drawn and second.robot_scene.labels_drawn
+
+
 def test_label_points_are_the_frames_of_forward_kinematics():
     """The label layout's world points (``app.scene.label_spots``, composed from the scene's nested
     node poses in plain floats) against ``robots.fk``: label {i} sits at its offset in DH frame i."""
@@ -612,6 +643,7 @@ def test_label_points_are_the_frames_of_forward_kinematics():
         with _clients(url) as (_loop, _tabs):
             _wait(lambda: len(app.sessions) == 1 and next(iter(app.sessions.values())).ready)
             session = next(iter(app.sessions.values()))
+            session.tab_shown("Lesson")  # as the page reports once it has loaded: the frame labels come then
             session.set_pose(q)
             spots = {spot.text: (handle, spot.point) for handle, spot in label_spots(session.scene)}
             T = robots.fk(arm, q)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 
 import numpy as np
 import pytest
@@ -99,11 +98,21 @@ def test_a_label_behind_the_camera_keeps_its_anchor():
     assert place_labels(spots, CAMERA) == ["top-left", "top-left"]
 
 
-def test_laying_out_the_ur5s_labels_is_cheap():
-    """Guard against an accidental quadratic blow-up: 20 labels in a tight cluster in well under a
-    tenth of a second (the benchmarks decide the real cost)."""
+def test_laying_out_the_ur5s_labels_is_cheap(monkeypatch):
+    """Guard against an accidental blow-up (every combination of anchors for many labels at once):
+    20 labels in a tight cluster take a number of box comparisons quadratic in their count, counted,
+    not timed (the benchmarks decide the real cost)."""
+    import app.label_layout as layout
+
+    calls = [0]
+
+    def counted(a, b):
+        calls[0] += 1
+        return overlap(a, b)
+
+    monkeypatch.setattr(layout, "overlap", counted)
     rng = np.random.default_rng(1)
-    spots = [LabelSpot(f"d{i} = 0.0{i} m", tuple(rng.normal(0, 0.05, 3) * [1, 1, 0]), "bottom-left") for i in range(20)]
-    t0 = time.perf_counter()
+    n = 20
+    spots = [LabelSpot(f"d{i} = 0.0{i} m", tuple(rng.normal(0, 0.05, 3) * [1, 1, 0]), "bottom-left") for i in range(n)]
     place_labels(spots, CAMERA)
-    assert time.perf_counter() - t0 < 0.1
+    assert 0 < calls[0] <= 100 * n * n, calls[0]
