@@ -661,11 +661,21 @@ def fragmented_sends() -> bool:
 
 
 def _message_buffer(client):
-    """The per-tab outgoing ``AsyncMessageBuffer`` of a viser ``ClientHandle`` (None if laid out differently)."""
+    """The per-tab outgoing ``AsyncMessageBuffer`` of a viser ``ClientHandle`` (None if laid out
+    differently).  Called for every follower on every round of the presenter's broadcaster, so the
+    buffer's layout is checked once per class."""
     get = getattr(getattr(client, "_websock_connection", None), "get_message_buffer", None)
     buffer = get() if get is not None else None
-    ok = all(hasattr(buffer, name) for name in ("atomic_counter", "buffer_lock", "event_loop", "message_event"))
-    return buffer if ok else None
+    return buffer if buffer is not None and _has_buffer_fields(type(buffer)) else None
+
+
+@lru_cache(maxsize=None)
+def _has_buffer_fields(cls) -> bool:
+    """``cls`` (a message buffer's class) declares the fields :func:`one_wake` and :func:`behind` use."""
+    import dataclasses  # noqa: PLC0415
+
+    return dataclasses.is_dataclass(cls) and {"atomic_counter", "buffer_lock", "event_loop", "message_event"} \
+        <= {f.name for f in dataclasses.fields(cls)}
 
 
 def behind(client) -> bool:

@@ -293,9 +293,14 @@ def test_a_ur5_tab_s_messages_serialize_as_viser_s(wire_loop, monkeypatch):
         async def connect():
             client = await stack.enter_async_context(wire_load.TimedClient.connect(url))
             await wire_load.wait_sliders(client, 6, timeout=60.0)
-            await wire_load.wait_built([client])
+            await wire_load.show_tab(client, "Lesson")  # as a page that has loaded: its frame labels come
+            return client
 
-        asyncio.run_coroutine_threadsafe(connect(), loop).result(120)
+        client = asyncio.run_coroutine_threadsafe(connect(), loop).result(120)
+        # The build, and the frame labels after it, wait for the app's start-up warm-up (the lessons).
+        labels = client.wait_until(lambda cl: sum(m.get("type") == "LabelMessage" for m in cl.messages) >= 7, timeout=120)
+        asyncio.run_coroutine_threadsafe(labels, loop).result(130)
+        asyncio.run_coroutine_threadsafe(wire_load.wait_built([client]), loop).result(120)
         monkeypatch.setattr(wire.Message, "as_serializable_dict", ours)
         theirs = ours.viser_original
         prepare = wire._prepare_for_serialization
