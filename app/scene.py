@@ -103,7 +103,7 @@ _MESH_LOCK = threading.Lock()
 def mesh_arrays(arm: robots.Robot) -> tuple[tuple, ...]:
     """Per mesh part: (frame index, node name, float32 vertices (V, 3) in DH frame i's coordinates,
     uint16 faces (F, 3) (uint32 past 65536 vertices), colour), converted once and shared by every tab
-    (a UR5 is ~1.3 MB of arrays).  Locked, so that tabs
+    (a UR5 is ~1.4 MB of arrays).  Locked, so that tabs
     connecting at once (and the start-up warm-up) share one copy instead of each loading its own."""
     with _MESH_LOCK:
         return _mesh_arrays_once(arm)

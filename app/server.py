@@ -39,7 +39,7 @@ import robots
 from robots.workers import WorkerPool
 
 from .presenter import Presenter
-from .session import LABEL_SETTLE_S, THROTTLE_S, UNREPORTED_TABS_S, Pose, Session
+from .session import LABEL_SETTLE_S, THROTTLE_S, UNREPORTED_LABELS_S, UNREPORTED_TABS_S, Pose, Session
 from .viser_internals import one_wake, self_test, server_stopped
 from .views import VIEWS, load_view
 
@@ -115,6 +115,9 @@ class App:
     _tabs_due: dict = field(default_factory=dict)
     """Session -> deadline: a tab whose page has not said which notebook tab it shows by then gets every
     waiting notebook tab made (``UNREPORTED_TABS_S``)."""
+    _frame_labels_due: dict = field(default_factory=dict)
+    """Session -> deadline: a tab whose frame labels still wait for its page then gets them
+    (``UNREPORTED_LABELS_S``)."""
     _build_slots: threading.BoundedSemaphore = field(default_factory=lambda: threading.BoundedSemaphore(BUILD_SLOTS))
     """Held while a tab is built (``BUILD_SLOTS`` at a time)."""
     _trim_timer: threading.Timer | None = None
@@ -266,6 +269,8 @@ class App:
         if session.views.waiting or not session.robot_scene.labels_drawn:
             with self.lock:
                 self._tabs_due[session] = time.monotonic() + UNREPORTED_TABS_S
+                if not session.robot_scene.labels_drawn:
+                    self._frame_labels_due[session] = time.monotonic() + UNREPORTED_LABELS_S
             self._due_wake.set()
         log.info("tab %d ready in %.2f s (robot %.2f s, views %.2f s)", client.client_id,
                  time.perf_counter() - t0, t1 - t0, time.perf_counter() - t1)
@@ -273,7 +278,7 @@ class App:
     def _on_disconnect(self, client: "viser.ClientHandle") -> None:
         with self.lock:
             session = self.sessions.pop(client.client_id, None)
-            for due in (self._tabs_due, self._labels_due, self._due):  # nothing keeps a departed tab
+            for due in (self._tabs_due, self._frame_labels_due, self._labels_due, self._due):  # nothing keeps a departed tab
                 due.pop(session, None)
         if session is not None:
             if self.presenter_state is not None:
@@ -352,6 +357,9 @@ class App:
             unreported = [s for s, deadline in self._tabs_due.items() if s.closed or deadline <= now]
             for s in unreported:
                 del self._tabs_due[s]
+            unlabelled = [s for s, deadline in self._frame_labels_due.items() if s.closed or deadline <= now]
+            for s in unlabelled:
+                del self._frame_labels_due[s]
         with one_wake([s.client for s in ready + settled if not s.closed]):  # one wake of viser's loop for all
             for s in ready:
                 if not s.closed:
@@ -367,12 +375,16 @@ class App:
         if settled:
             with self.lock:  # what the layouts took, instead of the estimate taken before them
                 self._label_budget_s += estimated - spent
+        for s in unlabelled:
+            if not s.closed:
+                s.draw_waiting_labels()
         for s in unreported:
             if not s.closed and s.shown_tab is None:
                 s.make_every_tab()
         with self.lock:
             deadlines = [s.last_throttled + THROTTLE_S for s in self._due] \
-                + [max(deadline, labels_wait) for deadline in self._labels_due.values()] + list(self._tabs_due.values())
+                + [max(deadline, labels_wait) for deadline in self._labels_due.values()] + list(self._tabs_due.values()) \
+                + list(self._frame_labels_due.values())
             # Requests due before this wake it (throttled_due, labels_due); later ones only wait in line:
             # with 120 tabs moving, a pass over every waiting tab on each of their moves was 5 % of the CPU.
             self._refresher_wakes_at = min(deadlines, default=math.inf)

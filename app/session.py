@@ -132,6 +132,12 @@ LABEL_SETTLE_S = 0.3
 ORDER = {"robot": 0, "status": 1, "joints": 10, "singularity": 20, "view": 30, "simulation": 40, "other": 50}
 """Where things sit in the controls panel (top to bottom)."""
 
+UNREPORTED_LABELS_S = 5.0
+"""A tab built before its page reported that it has loaded gets its frame labels when the report
+comes, or this long after the build, whichever is first (``App`` calls ``Session.draw_waiting_labels``):
+a page whose panels are closed (a phone's bottom sheet, a collapsed panel) mounts no reporter.
+A page that was still starting then drops them; its first report draws them again."""
+
 UNREPORTED_TABS_S = 30.0
 """A page's script reports the notebook tab it shows once the page has loaded; a tab whose client
 has said nothing this long after it was built (a script, a page whose scripts cannot run) gets every
@@ -507,6 +513,11 @@ class Session:
         """Make every view still waiting for its notebook tab, and draw the frame labels if they
         still wait for the page (a client that never says which tab it shows: see ``UNREPORTED_TABS_S``)."""
         self.views.make_waiting(lambda _name, _tab: True)
+        self.draw_waiting_labels()
+
+    def draw_waiting_labels(self) -> None:
+        """Draw the frame labels if they still wait for the page's first report (see
+        ``UNREPORTED_LABELS_S``); nothing otherwise."""
         with self.lock:
             if self._robot_scene is not None and not self._robot_scene.labels_drawn and not self.closed:
                 with self.client.atomic():
@@ -566,8 +577,10 @@ class Session:
             with self.client.atomic():
                 if self._robot_scene is not None:
                     self._robot_scene.remove()
-                # A page that has not loaded yet would drop the frame labels: they wait for its report.
-                self._robot_scene = build_robot_scene(self.scene, arm, prefix, with_labels=self._shown_tab is not None)
+                # A page that has not loaded yet would drop the frame labels: they wait for its report
+                # (UNREPORTED_LABELS_S).  A phone's page, its sheet closed, reports nothing: it has them now.
+                self._robot_scene = build_robot_scene(self.scene, arm, prefix,
+                                                      with_labels=self._shown_tab is not None or self.phone)
                 o = self._overlays
                 self._robot_scene.set_overlays(frames=o.frames, labels=o.labels, meshes=o.meshes, dh_row=None)
                 self._overlays = Overlays(o.frames, o.labels, o.meshes, None)

@@ -601,10 +601,13 @@ def test_notebook_tabs_are_made_when_first_shown_in_that_tab_only(monkeypatch):
             assert lazy["Trajectory"] not in buttons(reporting) and lazy["Trajectory"] not in buttons(other)
 
 
-def test_frame_labels_wait_for_the_page_to_load():
+def test_frame_labels_wait_for_the_page_to_load(monkeypatch):
     """viser's page drops 3D labels that arrive before it has loaded, so a new tab's frame labels
     {0}..{6} are sent once its page reports a notebook tab; a client that never reports gets them
-    with the waiting tabs (``Session.make_every_tab``, after ``UNREPORTED_TABS_S``)."""
+    ``UNREPORTED_LABELS_S`` after its build, and a phone's page (its sheet closed, it reports
+    nothing) with the build."""
+    from app.session import UNREPORTED_LABELS_S
+    from tests.support import viser_wire
     from tests.support.scene_chain import received_labels
 
     def frame_labels(cl):
@@ -615,20 +618,28 @@ def test_frame_labels_wait_for_the_page_to_load():
     with _running(robot="ur5") as (app, url):
         with _clients(url, 2) as (loop, (a, b)):
             _wait(lambda: len(app.sessions) == 2 and all(s.ready for s in app.sessions.values()))
-            by_client = {s.client.client_id: s for s in app.sessions.values()}
-            first, second = sorted(by_client.values(), key=lambda s: s.client.client_id)
-            time.sleep(0.5)
+            reporting, silent = sorted(app.sessions.values(), key=lambda s: s.client.client_id)
+            built = time.monotonic()
+            time.sleep(0.3)
             assert frame_labels(a) == frame_labels(b) == []
-            assert not first.robot_scene.labels_drawn
-            first.tab_shown("Lesson")
-            second.make_every_tab()
-            for c in (a, b):
-                _run(loop, c.wait_until(timeout=20, condition=lambda cl: frame_labels(cl) == expected))
-            first.tab_shown("Matrices")  # a later report draws nothing again
-            second.tab_shown("Lesson")   # a first report after the labels came: drawn again, for a page that has loaded
+            assert not reporting.robot_scene.labels_drawn and not silent.robot_scene.labels_drawn
+            reporting.tab_shown("Lesson")
+            _run(loop, a.wait_until(timeout=20, condition=lambda cl: frame_labels(cl) == expected))
+            assert frame_labels(b) == [] and time.monotonic() - built < UNREPORTED_LABELS_S
+            _run(loop, b.wait_until(timeout=20 + UNREPORTED_LABELS_S, condition=lambda cl: frame_labels(cl) == expected))
+            assert time.monotonic() - built >= UNREPORTED_LABELS_S - 0.5
+            reporting.tab_shown("Matrices")  # a later report draws nothing again
+            silent.tab_shown("Lesson")       # a first report after the labels came: drawn again, for a page that has loaded
             _run(loop, b.wait_until(timeout=20, condition=lambda cl: sum(
                 m.get("type") == "LabelMessage" and str(m.get("name", "")).startswith("/robots/ur5/") for m in cl.messages) == 14))
-            assert first.robot_scene.labels_drawn and second.robot_scene.labels_drawn
+        phone_camera = viser_wire.camera_message()
+        phone_camera.update(image_width=780, image_height=1688)  # 390 x 844 CSS px at a pixel ratio of 2
+        monkeypatch.setattr(viser_wire, "camera_message", lambda: dict(phone_camera))
+        with _clients(url, 1) as (loop, (phone,)):
+            _wait(lambda: len(app.sessions) == 1 and all(s.ready for s in app.sessions.values()))
+            (session,) = app.sessions.values()
+            assert session.phone and session.robot_scene.labels_drawn
+            _run(loop, phone.wait_until(timeout=20, condition=lambda cl: frame_labels(cl) == expected))
 
 
 def test_label_points_are_the_frames_of_forward_kinematics():
