@@ -268,9 +268,11 @@ class App:
             self.presenter_state.wake()  # the presenter may have moved while this tab was being built
         if session.views.waiting or not session.robot_scene.labels_drawn:
             with self.lock:
-                self._tabs_due[session] = time.monotonic() + UNREPORTED_TABS_S
+                now = time.monotonic()
+                if session.views.waiting:
+                    self._tabs_due[session] = now + UNREPORTED_TABS_S
                 if not session.robot_scene.labels_drawn:
-                    self._frame_labels_due[session] = time.monotonic() + UNREPORTED_LABELS_S
+                    self._frame_labels_due[session] = now + UNREPORTED_LABELS_S
             self._due_wake.set()
         log.info("tab %d ready in %.2f s (robot %.2f s, views %.2f s)", client.client_id,
                  time.perf_counter() - t0, t1 - t0, time.perf_counter() - t1)
@@ -354,12 +356,8 @@ class App:
                 del self._due[s]
             settled, labels_wait = self._labels_within_budget(now)
             estimated = len(settled) * self._label_cost_s
-            unreported = [s for s, deadline in self._tabs_due.items() if s.closed or deadline <= now]
-            for s in unreported:
-                del self._tabs_due[s]
-            unlabelled = [s for s, deadline in self._frame_labels_due.items() if s.closed or deadline <= now]
-            for s in unlabelled:
-                del self._frame_labels_due[s]
+            unreported = _take_expired(self._tabs_due, now)
+            unlabelled = _take_expired(self._frame_labels_due, now)
         with one_wake([s.client for s in ready + settled if not s.closed]):  # one wake of viser's loop for all
             for s in ready:
                 if not s.closed:
@@ -437,6 +435,15 @@ class App:
     def robot_changed(self, session: Session) -> None:
         if self.presenter_state is not None:
             self.presenter_state.robot_changed(session)
+
+
+def _take_expired(deadlines: dict, now: float) -> list:
+    """Remove and return the sessions of ``deadlines`` (session -> ``time.monotonic()`` deadline)
+    that are due by ``now`` or have closed."""
+    expired = [s for s, deadline in deadlines.items() if s.closed or deadline <= now]
+    for s in expired:
+        del deadlines[s]
+    return expired
 
 
 def _release_memory() -> None:

@@ -141,7 +141,7 @@ A page that was still starting then drops them; its first report draws them agai
 UNREPORTED_TABS_S = 30.0
 """A page's script reports the notebook tab it shows once the page has loaded; a tab whose client
 has said nothing this long after it was built (a script, a page whose scripts cannot run) gets every
-waiting notebook tab made and its frame labels drawn (``App`` calls ``Session.make_every_tab``)."""
+waiting notebook tab made (``App`` calls ``Session.make_every_tab``)."""
 
 FIRST_TAB = "Lesson"
 """The notebook's first tab (the Lesson view's): shown when a page opens; the page scripts find the
@@ -510,10 +510,9 @@ class Session:
         self.views.make_waiting(lambda _name, tab: tab == title)
 
     def make_every_tab(self) -> None:
-        """Make every view still waiting for its notebook tab, and draw the frame labels if they
-        still wait for the page (a client that never says which tab it shows: see ``UNREPORTED_TABS_S``)."""
+        """Make every view still waiting for its notebook tab (a client that never says which tab
+        it shows: see ``UNREPORTED_TABS_S``)."""
         self.views.make_waiting(lambda _name, _tab: True)
-        self.draw_waiting_labels()
 
     def draw_waiting_labels(self) -> None:
         """Draw the frame labels if they still wait for the page's first report (see
