@@ -666,16 +666,19 @@ def _message_buffer(client):
     buffer's layout is checked once per class."""
     get = getattr(getattr(client, "_websock_connection", None), "get_message_buffer", None)
     buffer = get() if get is not None else None
-    return buffer if buffer is not None and _has_buffer_fields(type(buffer)) else None
+    return buffer if buffer is not None and _WAKE_FIELDS <= _field_names(type(buffer)) else None
+
+
+_WAKE_FIELDS = frozenset({"atomic_counter", "buffer_lock", "event_loop", "message_event"})
+"""The fields of viser's per-tab message buffer that :func:`one_wake` holds and releases."""
 
 
 @lru_cache(maxsize=None)
-def _has_buffer_fields(cls) -> bool:
-    """``cls`` (a message buffer's class) declares the fields :func:`one_wake` and :func:`behind` use."""
+def _field_names(cls) -> frozenset:
+    """The dataclass fields ``cls`` declares (empty if it is not a dataclass)."""
     import dataclasses  # noqa: PLC0415
 
-    return dataclasses.is_dataclass(cls) and {"atomic_counter", "buffer_lock", "event_loop", "message_event"} \
-        <= {f.name for f in dataclasses.fields(cls)}
+    return frozenset(f.name for f in dataclasses.fields(cls)) if dataclasses.is_dataclass(cls) else frozenset()
 
 
 def behind(client) -> bool:
@@ -695,17 +698,15 @@ def behind(client) -> bool:
 
 
 def _buffer_layout_ok() -> bool:
-    """viser's per-tab message buffer has the fields :func:`one_wake` holds and releases."""
+    """viser's per-tab message buffer has the fields :func:`one_wake` holds and releases and the ones
+    :func:`behind` reads."""
     try:
         from viser import _viser  # noqa: PLC0415
         from viser.infra._async_message_buffer import AsyncMessageBuffer  # noqa: PLC0415
     except ImportError:
         return False
-    import dataclasses  # noqa: PLC0415
-
-    fields = {f.name for f in dataclasses.fields(AsyncMessageBuffer)}
-    return {"atomic_counter", "buffer_lock", "event_loop", "message_event", "generator_cursors",
-            "message_counter"} <= fields and hasattr(_viser.ClientHandle, "atomic")
+    return _WAKE_FIELDS | {"generator_cursors", "message_counter"} <= _field_names(AsyncMessageBuffer) \
+        and hasattr(_viser.ClientHandle, "atomic")
 
 
 @contextlib.contextmanager

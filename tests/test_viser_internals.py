@@ -211,14 +211,12 @@ def test_fast_serialization_gives_viser_s_bytes(server):
     dropdowns, HTML, folders, tabs, and updates to them) serializes to the same bytes, and the same
     binary buffers, through the faster ``_prepare_for_serialization`` and ``as_serializable_dict``
     as through viser's own."""
-    import msgspec  # noqa: PLC0415
     import numpy as np  # noqa: PLC0415
     from viser.infra import _messages as wire  # noqa: PLC0415
 
     assert viser_internals.fast_serialization()
     assert viser_internals.fast_serialization()  # idempotent
     fast = wire._prepare_for_serialization
-    theirs = fast.viser_original
     assert fast.__name__ == "_fast_prepare_for_serialization"
     whole = wire.Message.as_serializable_dict
     assert whole.__name__ == "_fast_as_serializable_dict"
@@ -245,19 +243,8 @@ def test_fast_serialization_gives_viser_s_bytes(server):
     with buffer.buffer_lock:
         messages = list(buffer.message_from_id.values())
     assert len(messages) >= 12
-    kinds = set()
     try:
-        for message in messages:
-            mine_buffers, their_buffers = [], []
-            mine = msgspec.msgpack.encode(message.as_serializable_dict(mine_buffers))
-            wire._prepare_for_serialization = theirs
-            try:
-                expected = msgspec.msgpack.encode(whole.viser_original(message, their_buffers))
-            finally:
-                wire._prepare_for_serialization = fast
-            assert mine == expected, type(message).__name__
-            assert [bytes(b) for b in mine_buffers] == [bytes(b) for b in their_buffers]
-            kinds.add(type(message).__name__)
+        kinds = _serialized_kinds_as_viser_s(messages)
     finally:
         for handle in reversed(made):
             handle.remove()
@@ -265,12 +252,35 @@ def test_fast_serialization_gives_viser_s_bytes(server):
     assert {"FrameMessage", "MeshMessage", "LabelMessage", "GuiSliderMessage", "GuiHtmlMessage"} <= kinds
 
 
+def _serialized_kinds_as_viser_s(messages) -> set[str]:
+    """Assert that each of ``messages`` serializes through the installed fast path to the bytes and
+    binary buffers of viser's own ``as_serializable_dict`` and ``_prepare_for_serialization``;
+    returns the message types seen."""
+    import msgspec  # noqa: PLC0415
+    from viser.infra import _messages as wire  # noqa: PLC0415
+
+    fast = wire._prepare_for_serialization
+    whole = wire.Message.as_serializable_dict
+    kinds = set()
+    for message in messages:
+        mine_buffers, their_buffers = [], []
+        mine = msgspec.msgpack.encode(whole(message, mine_buffers))
+        wire._prepare_for_serialization = fast.viser_original
+        try:
+            expected = msgspec.msgpack.encode(whole.viser_original(message, their_buffers))
+        finally:
+            wire._prepare_for_serialization = fast
+        assert mine == expected, type(message).__name__
+        assert [bytes(b) for b in mine_buffers] == [bytes(b) for b in their_buffers]
+        kinds.add(type(message).__name__)
+    return kinds
+
+
 def test_a_ur5_tab_s_messages_serialize_as_viser_s(wire_loop, monkeypatch):
     """Every message the app sends a real UR5 tab as it connects (its whole GUI and scene)
     serializes to viser's own bytes and binary buffers through the fast ``as_serializable_dict``."""
     import asyncio  # noqa: PLC0415
 
-    import msgspec  # noqa: PLC0415
     from viser.infra import _messages as wire  # noqa: PLC0415
 
     from app.server import start  # noqa: PLC0415
@@ -302,20 +312,7 @@ def test_a_ur5_tab_s_messages_serialize_as_viser_s(wire_loop, monkeypatch):
         asyncio.run_coroutine_threadsafe(labels, loop).result(130)
         asyncio.run_coroutine_threadsafe(wire_load.wait_built([client]), loop).result(120)
         monkeypatch.setattr(wire.Message, "as_serializable_dict", ours)
-        theirs = ours.viser_original
-        prepare = wire._prepare_for_serialization
-        kinds = set()
-        for message in sent:
-            mine, their = [], []
-            a = msgspec.msgpack.encode(ours(message, mine))
-            wire._prepare_for_serialization = prepare.viser_original
-            try:
-                b = msgspec.msgpack.encode(theirs(message, their))
-            finally:
-                wire._prepare_for_serialization = prepare
-            assert a == b, type(message).__name__
-            assert [bytes(x) for x in mine] == [bytes(x) for x in their]
-            kinds.add(type(message).__name__)
+        kinds = _serialized_kinds_as_viser_s(sent)
         assert viser_internals.serializes_as_viser(sent)
         assert {"MeshMessage", "FrameMessage", "LabelMessage", "GuiSliderMessage", "GuiDropdownMessage",
                 "SetSceneNodeVisibilityMessage", "SetPositionMessage", "GuiHtmlMessage"} <= kinds, kinds
